@@ -1,0 +1,73 @@
+// One airframe episode (EnvPool style: a plain object with Reset/Step over
+// fixed-size storage; no allocation after construction).
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+#include "server/sim/action_space.h"
+#include "server/sim/airframe.h"
+#include "server/sim/closed_loop.h"
+#include "server/sim/episode_config.h"
+#include "server/sim/plant_state.h"
+#include "server/sim/reference_filter.h"
+#include "server/sim/reward.h"
+
+namespace aeropilot::sim {
+
+// What a user sees of an episode (SPEC's full state plus bookkeeping).
+struct EpisodeSnapshot {
+  double t, alpha, q, theta, mach, h, delta, delta_dot, az, az_ref, x_i, az_cmd;
+  int step;
+};
+
+struct StepOutcome {
+  double reward = 0.0;
+  bool terminated = false;  // non-finite state
+  bool truncated = false;   // max_steps reached
+};
+
+class Episode {
+ public:
+  Episode();
+
+  // Starts an episode at config's initial state: q0 = 0, theta0 = alpha0
+  // (level flight), actuator at rest, xI = 0, reference filter at zero.
+  void Reset(const EpisodeConfig& config);
+
+  // Advances one control step with `action` held constant (length and
+  // finiteness checked by the caller with ValidateAction; entries are clipped
+  // to the action space here). Requires !done(). The reward is evaluated at
+  // the end of the step. A non-finite state terminates the episode with the
+  // reward `kDivergedReward` for every remaining step.
+  StepOutcome Step(std::span<const double> action);
+
+  // The observation of the current state; `out` holds kMaxObservationSize.
+  // Returns the number of entries written.
+  int Observe(std::span<double> out) const;
+
+  EpisodeSnapshot Snapshot() const;
+
+  bool done() const { return done_; }
+  int step() const { return step_; }
+  const EpisodeConfig& config() const { return config_; }
+  const PlantState& state() const { return x_; }
+  const AirframeModel& model() const { return model_; }
+
+  // Reward per remaining step charged when the state stops being finite.
+  static constexpr double kDivergedReward = -10.0;
+
+ private:
+  double AzTarget() const;
+
+  EpisodeConfig config_;
+  AirframeModel model_;
+  ReferenceFilter reference_;
+  RewardWeights weights_;
+  PlantState x_{};
+  double az_ = 0.0;
+  int step_ = 0;
+  bool done_ = false;
+};
+
+}  // namespace aeropilot::sim

@@ -1,0 +1,22 @@
+include(GoogleTest)
+
+# aeropilot_test(<name> SOURCES <files...> LIBS <targets...>)
+function(aeropilot_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    AEROPILOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    AEROPILOT_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# Reference trajectories from the independent implementation (../shared).
+set(AEROPILOT_REFERENCE_DIR "${PROJECT_SOURCE_DIR}/../shared/reference"
+    CACHE PATH "Directory holding cases.json and the reference CSVs")
+
+foreach(dir sim env eval trainer python)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
