@@ -1,0 +1,91 @@
+#include "server/sim/episode.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace aeropilot::sim {
+namespace {
+
+bool AllFinite(const PlantState& x) {
+  for (double v : x) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Episode::Episode() : reference_(kControlDt) { Reset(EpisodeConfig{}); }
+
+void Episode::Reset(const EpisodeConfig& config) {
+  config_ = config;
+  model_ = AirframeModel{};
+  model_.aero = AeroCoefficients::Scaled(config.aero_scale);
+  reference_.Reset();
+  x_ = {};
+  x_[kAlpha] = config.alpha0_rad;
+  x_[kTheta] = config.alpha0_rad;  // level flight: gamma0 = 0
+  x_[kMach] = config.mach0;
+  x_[kH] = config.h0_m;
+  az_ = NormalAcceleration(model_, x_);
+  step_ = 0;
+  done_ = false;
+}
+
+double Episode::AzTarget() const {
+  return config_.reward == RewardVariant::kShaped ? reference_.output() : config_.command_mps2;
+}
+
+StepOutcome Episode::Step(std::span<const double> action) {
+  const auto space = ActionSpace(config_.action_mode);
+  ControlInput u;
+  if (config_.action_mode == ActionMode::kGains) {
+    double g[4];
+    for (int i = 0; i < 4; ++i) g[i] = std::clamp(action[i], space[i].low, space[i].high);
+    u.mode = ControlInput::Mode::kThreeLoop;
+    u.gains = Gains::FromArray(g);
+    u.az_cmd = config_.command_mps2;
+  } else {
+    u.mode = ControlInput::Mode::kDirectFin;
+    u.fin_command = std::clamp(action[0], space[0].low, space[0].high);
+  }
+
+  AdvanceClosedLoop(model_, u, kControlDt, config_.substeps, x_);
+  reference_.Step(config_.command_mps2);
+  ++step_;
+
+  StepOutcome out;
+  az_ = NormalAcceleration(model_, x_);
+  if (!AllFinite(x_) || !std::isfinite(az_)) {
+    out.terminated = true;
+    out.reward = kDivergedReward * (config_.max_steps - step_ + 1);
+  } else {
+    out.reward = TrackingReward(weights_, az_, AzTarget(), x_[kDeltaDot]);
+    out.truncated = step_ >= config_.max_steps;
+  }
+  done_ = out.terminated || out.truncated;
+  return out;
+}
+
+int Episode::Observe(std::span<double> out) const {
+  if (config_.action_mode == ActionMode::kGains) {
+    out[0] = x_[kAlpha];
+    out[1] = x_[kMach];
+    out[2] = x_[kH];
+    return 3;
+  }
+  out[0] = x_[kAlpha];
+  out[1] = x_[kQ];
+  out[2] = x_[kMach];
+  out[3] = x_[kH];
+  out[4] = az_;
+  out[5] = AzTarget();
+  return 6;
+}
+
+EpisodeSnapshot Episode::Snapshot() const {
+  return {step_ * kControlDt, x_[kAlpha], x_[kQ], x_[kTheta], x_[kMach], x_[kH],
+          x_[kDelta], x_[kDeltaDot], az_, AzTarget(), x_[kXi], config_.command_mps2, step_};
+}
+
+}  // namespace aeropilot::sim

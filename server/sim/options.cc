@@ -1,0 +1,113 @@
+#include "server/sim/options.h"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "server/sim/constants.h"
+#include "server/sim/random.h"
+
+namespace aeropilot::sim {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Bounds of a single aero_scale factor: +-40 % robustness studies need
+// [0.6, 1.4]; zero and larger factors stay available for what-if studies.
+constexpr double kAeroScaleMin = 0.0, kAeroScaleMax = 5.0;
+
+constexpr OptionDef kDefs[] = {
+    {"seed", "-", "seed of the drawn initial conditions; unset: a fresh seed", kNaN, 0,
+     18446744073709551615.0},
+    {"alpha0_deg", "deg", "initial angle of attack; unset: U[-20, 20]", kNaN, -kAlpha0MaxDeg,
+     kAlpha0MaxDeg},
+    {"mach0", "-", "initial Mach number; unset: U[2, 4]", kNaN, kMach0Min, kMach0Max},
+    {"h0_m", "m", "initial height; unset: U[6000, 14000]", kNaN, kH0Min, kH0Max},
+    {"command_mps2", "m/s^2", "step command a_zc", kDefaultCommand, -500.0, 500.0},
+    {"reward", "enum", "1 shaped (against the reference model), 2 unshaped (against a_zc)", 1,
+     1, 2},
+    {"action_mode", "enum", "1 gains (K_DC, K_A, K_I, K_g), 2 fin (delta_c)", 1, 1, 2},
+    {"substeps", "-", "RK4 substeps per 0.01 s control step", kDefaultSubsteps, 1, 1000},
+    {"aero_scale", "-", "9 factors on a_a a_n b_n c_n d_n a_m b_m c_m d_m (each bound)", 1.0,
+     kAeroScaleMin, kAeroScaleMax},
+    {"max_steps", "steps", "truncation length", kEpisodeSteps, 1, 100000},
+};
+
+std::string OutOfRange(const OptionDef& d, double v, const std::string& suffix = "") {
+  std::ostringstream s;
+  s.precision(17);
+  if (!std::isfinite(v)) {
+    s << d.name << suffix << ": must be finite, got " << v;
+  } else {
+    s << d.name << suffix << ": " << v << " is outside [" << d.min << ", " << d.max << "]";
+  }
+  return s.str();
+}
+
+std::string CheckDouble(const char* name, const std::optional<double>& v) {
+  if (!v) return {};
+  const OptionDef& d = *FindOptionDef(name);
+  if (!std::isfinite(*v) || *v < d.min || *v > d.max) return OutOfRange(d, *v);
+  return {};
+}
+
+std::string CheckInt(const char* name, const std::optional<int64_t>& v) {
+  if (!v) return {};
+  const OptionDef& d = *FindOptionDef(name);
+  if (static_cast<double>(*v) < d.min || static_cast<double>(*v) > d.max) {
+    return OutOfRange(d, static_cast<double>(*v));
+  }
+  return {};
+}
+
+}  // namespace
+
+std::span<const OptionDef> EpisodeOptionDefs() { return kDefs; }
+
+const OptionDef* FindOptionDef(const std::string& name) {
+  for (const OptionDef& d : kDefs) {
+    if (name == d.name) return &d;
+  }
+  return nullptr;
+}
+
+std::string ValidateEpisodeRequest(const EpisodeRequest& r) {
+  for (auto err : {CheckDouble("alpha0_deg", r.alpha0_deg), CheckDouble("mach0", r.mach0),
+                   CheckDouble("h0_m", r.h0_m), CheckDouble("command_mps2", r.command_mps2),
+                   CheckInt("substeps", r.substeps), CheckInt("max_steps", r.max_steps)}) {
+    if (!err.empty()) return err;
+  }
+  if (r.aero_scale) {
+    const OptionDef& d = *FindOptionDef("aero_scale");
+    for (int i = 0; i < kAeroCoefficientCount; ++i) {
+      const double v = (*r.aero_scale)[i];
+      if (!std::isfinite(v) || v < d.min || v > d.max) {
+        return OutOfRange(d, v, "[" + std::to_string(i) + "] (" + kAeroCoefficientNames[i] + ")");
+      }
+    }
+  }
+  return {};
+}
+
+EpisodeConfig ResolveEpisodeConfig(const EpisodeRequest& r, uint64_t fresh_seed) {
+  EpisodeConfig c;
+  c.seed = r.seed.value_or(fresh_seed);
+  // All three are drawn whatever is set, so fixing one leaves the others'
+  // draws unchanged for a given seed.
+  SplitMix64 rng(c.seed);
+  const double alpha_deg = rng.Uniform(-kAlpha0MaxDeg, kAlpha0MaxDeg);
+  const double mach = rng.Uniform(kMach0Min, kMach0Max);
+  const double h = rng.Uniform(kH0Min, kH0Max);
+  c.alpha0_rad = r.alpha0_deg.value_or(alpha_deg) * kDegToRad;
+  c.mach0 = r.mach0.value_or(mach);
+  c.h0_m = r.h0_m.value_or(h);
+  c.command_mps2 = r.command_mps2.value_or(kDefaultCommand);
+  c.reward = r.reward.value_or(RewardVariant::kShaped);
+  c.action_mode = r.action_mode.value_or(ActionMode::kGains);
+  c.substeps = static_cast<int>(r.substeps.value_or(kDefaultSubsteps));
+  c.aero_scale = r.aero_scale.value_or(kUnitAeroScale);
+  c.max_steps = static_cast<int>(r.max_steps.value_or(kEpisodeSteps));
+  return c;
+}
+
+}  // namespace aeropilot::sim

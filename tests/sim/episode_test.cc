@@ -1,0 +1,144 @@
+#include "server/sim/episode.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "server/sim/options.h"
+
+namespace aeropilot::sim {
+namespace {
+
+const double kGoodGains[4] = {1.2, 0.01, 5, -0.25};
+
+EpisodeConfig Config(uint64_t seed) {
+  EpisodeRequest r;
+  r.seed = seed;
+  return ResolveEpisodeConfig(r, 0);
+}
+
+TEST(EpisodeTest, InitialStateIsLevelFlightAtRest) {
+  Episode ep;
+  EpisodeConfig c = Config(3);
+  ep.Reset(c);
+  const EpisodeSnapshot s = ep.Snapshot();
+  EXPECT_EQ(s.alpha, c.alpha0_rad);
+  EXPECT_EQ(s.theta, c.alpha0_rad);
+  EXPECT_EQ(s.q, 0.0);
+  EXPECT_EQ(s.delta, 0.0);
+  EXPECT_EQ(s.delta_dot, 0.0);
+  EXPECT_EQ(s.x_i, 0.0);
+  EXPECT_EQ(s.az_ref, 0.0);
+  EXPECT_EQ(s.step, 0);
+  double obs[kMaxObservationSize];
+  ASSERT_EQ(ep.Observe(obs), 3);
+  EXPECT_EQ(obs[0], c.alpha0_rad);
+  EXPECT_EQ(obs[1], c.mach0);
+  EXPECT_EQ(obs[2], c.h0_m);
+}
+
+TEST(EpisodeTest, SameSeedGivesBitIdenticalTrajectories) {
+  Episode a, b;
+  a.Reset(Config(11));
+  b.Reset(Config(11));
+  while (!a.done()) {
+    const StepOutcome ra = a.Step(kGoodGains), rb = b.Step(kGoodGains);
+    EXPECT_EQ(std::memcmp(&ra.reward, &rb.reward, sizeof(double)), 0);
+    EXPECT_EQ(std::memcmp(a.state().data(), b.state().data(), sizeof(PlantState)), 0);
+  }
+  EXPECT_TRUE(b.done());
+  Episode c;
+  c.Reset(Config(12));
+  EXPECT_NE(c.config().mach0, a.config().mach0);
+}
+
+TEST(EpisodeTest, TruncatesAfterMaxSteps) {
+  Episode ep;
+  EpisodeConfig c = Config(1);
+  c.max_steps = 7;
+  ep.Reset(c);
+  for (int k = 1; k <= 7; ++k) {
+    const StepOutcome o = ep.Step(kGoodGains);
+    EXPECT_EQ(o.truncated, k == 7);
+    EXPECT_FALSE(o.terminated);
+  }
+  EXPECT_TRUE(ep.done());
+  EXPECT_NEAR(ep.Snapshot().t, 0.07, 1e-15);
+}
+
+TEST(EpisodeTest, NonFiniteStateTerminatesWithFiniteReward) {
+  Episode ep;
+  EpisodeConfig c = Config(1);
+  c.alpha0_rad = 0;
+  c.mach0 = 3;
+  c.h0_m = 10000;
+  ep.Reset(c);
+  // Destabilising gains (wrong K_g sign, maximal) blow the state up.
+  const double bad[4] = {3, 0.05, 100, 2};
+  StepOutcome o;
+  int k = 0;
+  while (!ep.done()) {
+    o = ep.Step(bad);
+    ++k;
+  }
+  ASSERT_TRUE(o.terminated) << "state stayed finite for " << k << " steps";
+  EXPECT_FALSE(o.truncated);
+  EXPECT_LT(k, 200);
+  EXPECT_DOUBLE_EQ(o.reward, Episode::kDivergedReward * (200 - k + 1));
+}
+
+TEST(EpisodeTest, ActionsAreClippedToTheActionSpace) {
+  Episode a, b;
+  a.Reset(Config(5));
+  b.Reset(Config(5));
+  const double over[4] = {1.2, 0.01, 500, -0.25};
+  const double clipped[4] = {1.2, 0.01, 100, -0.25};
+  a.Step(over);
+  b.Step(clipped);
+  EXPECT_EQ(a.state(), b.state());
+}
+
+TEST(EpisodeTest, FinModeObservesSixAndTracksTheFinCommand) {
+  Episode ep;
+  EpisodeConfig c = Config(2);
+  c.action_mode = ActionMode::kFin;
+  ep.Reset(c);
+  const double fin[1] = {0.05};
+  for (int k = 0; k < 20; ++k) ep.Step(fin);
+  EXPECT_NEAR(ep.state()[kDelta], 0.05, 1e-3);  // the actuator settled on delta_c
+  double obs[kMaxObservationSize];
+  ASSERT_EQ(ep.Observe(obs), 6);
+  const EpisodeSnapshot s = ep.Snapshot();
+  EXPECT_EQ(obs[1], s.q);
+  EXPECT_EQ(obs[4], s.az);
+  EXPECT_EQ(obs[5], s.az_ref);
+  const double big[1] = {1.0};  // clipped to 30 deg
+  for (int k = 0; k < 20; ++k) ep.Step(big);
+  EXPECT_NEAR(ep.state()[kDelta], 30 * kDegToRad, 1e-3);
+}
+
+TEST(EpisodeTest, UnshapedTargetIsTheRawCommand) {
+  Episode ep;
+  EpisodeConfig c = Config(2);
+  c.reward = RewardVariant::kUnshaped;
+  c.command_mps2 = 80;
+  ep.Reset(c);
+  EXPECT_EQ(ep.Snapshot().az_ref, 80);
+  ep.Step(kGoodGains);
+  const EpisodeSnapshot s = ep.Snapshot();
+  EXPECT_EQ(s.az_ref, 80);
+}
+
+TEST(EpisodeTest, RewardIsEq24AtTheEndOfTheStep) {
+  Episode ep;
+  ep.Reset(Config(4));
+  const StepOutcome o = ep.Step(kGoodGains);
+  const EpisodeSnapshot s = ep.Snapshot();
+  const double e = (s.az - s.az_ref) / 100.0, r = s.delta_dot / 1.5;
+  EXPECT_DOUBLE_EQ(o.reward, -e * e - 0.1 * r * r);
+}
+
+}  // namespace
+}  // namespace aeropilot::sim
