@@ -1,0 +1,214 @@
+"""AirframeEnv: one airframe episode on an environment server, Gymnasium API."""
+import grpc
+import numpy as np
+
+from aeropilot import options as opts
+from aeropilot import results
+from aeropilot.channel import env_stub, open_channel
+from aeropilot.errors import EnvError, rpc_errors
+from aeropilot.session import SessionStream
+from aeropilot.spec import fetch_spec
+from aeropilot.v1 import env_pb2
+
+_SEED_DRAW_HIGH = 2**63  # seeds drawn by a seeded env's generator lie in [0, 2^63)
+
+
+class _UnaryTransport:
+    """Reset/Step/Close as unary RPCs; the episode lives under the server's idle lease."""
+
+    def __init__(self, stub, target, timeout):
+        self._stub, self._target, self._timeout = stub, target, timeout
+
+    def reset(self, request):
+        with rpc_errors(self._target):
+            return self._stub.Reset(request, timeout=self._timeout)
+
+    def step(self, request):
+        with rpc_errors(self._target):
+            return self._stub.Step(request, timeout=self._timeout)
+
+    def close(self, request):
+        with rpc_errors(self._target):
+            return self._stub.Close(request, timeout=self._timeout)
+
+    def shutdown(self):
+        pass
+
+
+class _SessionTransport:
+    """The same messages over a private Session stream (episode freed with it)."""
+
+    def __init__(self, stub, target, timeout):
+        self._session = SessionStream(stub, target)
+
+    def reset(self, request):
+        return self._session.call("reset", request)
+
+    def step(self, request):
+        return self._session.call("step", request)
+
+    def close(self, request):
+        return self._session.call("close", request)
+
+    def shutdown(self):
+        self._session.close()
+
+
+_TRANSPORTS = {"unary": _UnaryTransport, "session": _SessionTransport}
+
+
+class AirframeEnv:
+    """One episode of the missile pitch-autopilot environment, served remotely.
+
+    ``AirframeEnv(target="localhost:50051", **defaults)``: ``defaults`` are
+    episode options used by every ``reset`` (keys: alpha0_deg, mach0, h0_m,
+    command_mps2, reward "shaped"/"unshaped", action_mode "gains"/"fin",
+    substeps, aero_scale (9 factors a_a a_n b_n c_n d_n a_m b_m c_m d_m),
+    max_steps); ``reset(options=...)`` overrides them for one episode. Unset
+    initial conditions are drawn from the envelope with the episode's seed.
+
+    Gymnasium API: ``reset(seed=None, options=None) -> (obs, info)`` and
+    ``step(action) -> (obs, reward, terminated, truncated, info)``. ``obs`` is
+    (alpha [rad], M, h [m]) in gains mode, (alpha, q, M, h, a_z, a_ref) in fin
+    mode; the action is (K_DC, K_A, K_I, K_g), or (delta_c [rad]) in fin mode,
+    clipped by the server to ``action_space``. ``info`` holds the full state
+    (t, alpha, q, theta, mach, h, delta, delta_dot, az, az_ref, x_i, az_cmd;
+    SI units, radians), step, seed and episode_id; reset's info also holds
+    "options", every option in effect. ``terminated``: the state stopped
+    being finite; ``truncated``: max_steps (default 200) reached.
+
+    Seeds follow Gymnasium: ``reset(seed=s)`` runs the episode with seed s
+    (same seed, same start and trajectory) and seeds the generator that draws
+    the seeds of later ``reset()`` calls; before any seed is given, the
+    server picks a fresh seed (reported in ``info["seed"]``).
+
+    ``transport`` is "unary" (Reset/Step RPCs, the default: fastest for one
+    episode, see docs/benchmarks.md) or "session" (a private Session stream).
+    ``timeout`` [s] bounds each RPC. Server errors raise ``EnvError``
+    (``InvalidArgumentError``, also a ValueError, for bad input) with the
+    server's message; the env stays usable. Use as a context manager or call
+    ``close()``.
+    """
+
+    metadata = {"render_modes": []}
+    render_mode = None
+
+    def __init__(self, target="localhost:50051", *, transport="unary", timeout=30.0,
+                 **defaults):
+        if transport not in _TRANSPORTS:
+            raise ValueError(f"transport: expected one of {sorted(_TRANSPORTS)}, got {transport!r}")
+        self._defaults = opts.check_options(defaults, "defaults")
+        self.target = target
+        self._channel = open_channel(target)
+        try:
+            stub = env_stub(self._channel)
+            self.server_spec = fetch_spec(stub, target, timeout)
+            self._transport = _TRANSPORTS[transport](stub, target, timeout)
+        except BaseException:
+            self._channel.close()
+            raise
+        self._set_spaces(self._defaults.get("action_mode", "gains"))
+        self._episode_id = 0
+        self._episode_seed = None
+        self._np_random = None
+        self._closed = False
+
+    # -- Gymnasium API -----------------------------------------------------------
+
+    def reset(self, *, seed=None, options=None):
+        self._require_open()
+        seed = opts.check_seed(seed)
+        merged = {**self._defaults, **opts.check_options(options)}
+        if seed is not None:
+            self._np_random = np.random.default_rng(seed)
+        elif self._np_random is not None:
+            seed = int(self._np_random.integers(0, _SEED_DRAW_HIGH))
+        episode_options = opts.to_proto(merged, seed)
+        try:
+            result = self._reset(self._episode_id, episode_options)
+        except EnvError as error:
+            if error.code != grpc.StatusCode.NOT_FOUND or not self._episode_id:
+                raise
+            # The idle lease expired (or the server restarted): start a new episode.
+            self._episode_id = 0
+            result = self._reset(0, episode_options)
+        self._episode_id = result.episode_id
+        self._episode_seed = result.seed
+        self._set_spaces(merged.get("action_mode", "gains"))
+        info = self._info(result)
+        info["options"] = opts.from_proto(result.options)
+        return results.observation(result), info
+
+    def step(self, action):
+        self._require_open()
+        if not self._episode_id:
+            raise RuntimeError("AirframeEnv.step() called before reset()")
+        item = env_pb2.StepRequest.Item(episode_id=self._episode_id,
+                                        action=np.asarray(action, dtype=np.float64).ravel().tolist())
+        result = self._transport.step(env_pb2.StepRequest(steps=[item])).results[0]
+        return (results.observation(result), result.reward, result.terminated,
+                result.truncated, self._info(result))
+
+    def close(self):
+        """Ends the episode and the connection; safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self._episode_id:
+                self._transport.close(env_pb2.CloseRequest(episode_ids=[self._episode_id]))
+        except EnvError:
+            pass  # already expired, or the server is gone: nothing left to free
+        finally:
+            self._transport.shutdown()
+            self._channel.close()
+
+    def render(self):
+        return None
+
+    # -- Conveniences --------------------------------------------------------------
+
+    @property
+    def unwrapped(self):
+        return self
+
+    @property
+    def np_random(self):
+        """The generator drawing the seeds of unseeded resets (None before a seed)."""
+        return self._np_random
+
+    @property
+    def episode_id(self):
+        """The server's id of the current episode (0 before the first reset)."""
+        return self._episode_id
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def __repr__(self):
+        return f"AirframeEnv(target={self.target!r}, defaults={self._defaults!r})"
+
+    # -- Internals -------------------------------------------------------------------
+
+    def _reset(self, episode_id, episode_options):
+        request = env_pb2.ResetRequest(episodes=[
+            env_pb2.ResetRequest.Item(episode_id=episode_id, options=episode_options)])
+        return self._transport.reset(request).episodes[0]
+
+    def _info(self, result):
+        info = results.info(result)
+        info["seed"] = self._episode_seed
+        return info
+
+    def _set_spaces(self, action_mode):
+        self.action_mode = action_mode
+        self.observation_space = self.server_spec.observation_space(action_mode)
+        self.action_space = self.server_spec.action_space(action_mode)
+
+    def _require_open(self):
+        if self._closed:
+            raise RuntimeError("AirframeEnv is closed")

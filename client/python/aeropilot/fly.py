@@ -1,0 +1,85 @@
+"""Flies a few episodes with constant autopilot gains and prints their returns.
+
+    python -m aeropilot.fly --target 127.0.0.1:50051 --episodes 3 --gains 1.2,0.01,5,-0.25
+
+Initial conditions not given on the command line are drawn from the envelope
+with the episode seeds (--seed, then seed + 1, ...), so a run is repeatable.
+"""
+import argparse
+import sys
+
+import numpy as np
+
+from aeropilot.env import AirframeEnv
+from aeropilot.errors import EnvError
+
+
+def _gains(text):
+    try:
+        gains = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected 4 comma-separated numbers, got {text!r}")
+    if len(gains) != 4:
+        raise argparse.ArgumentTypeError(f"expected 4 gains K_DC,K_A,K_I,K_g, got {len(gains)}")
+    return gains
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog="python -m aeropilot.fly", description=__doc__.split("\n")[0])
+    p.add_argument("--target", default="localhost:50051", help="env server HOST:PORT")
+    p.add_argument("--episodes", type=int, default=3, help="number of episodes")
+    p.add_argument("--gains", type=_gains, default=[1.2, 0.01, 5.0, -0.25],
+                   help="K_DC,K_A,K_I,K_g held constant (default 1.2,0.01,5,-0.25)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    p.add_argument("--alpha0-deg", type=float, help="initial angle of attack (else drawn)")
+    p.add_argument("--mach0", type=float, help="initial Mach (else drawn)")
+    p.add_argument("--h0-m", type=float, help="initial height [m] (else drawn)")
+    p.add_argument("--command-mps2", type=float, help="step command a_zc [m/s^2]")
+    p.add_argument("--reward", choices=["shaped", "unshaped"], help="reward variant")
+    p.add_argument("--substeps", type=int, help="RK4 substeps per 0.01 s step")
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error("--episodes must be at least 1")
+    return args
+
+
+def fly_episode(env, gains, seed):
+    """Runs one episode to its end; returns (return, steps, start info, last info, terminated)."""
+    _, start = env.reset(seed=seed)
+    total, steps, terminated, truncated, info = 0.0, 0, False, False, start
+    while not (terminated or truncated):
+        _, reward, terminated, truncated, info = env.step(gains)
+        total += reward
+        steps += 1
+    return total, steps, start, info, terminated
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    defaults = {key: value for key, value in (
+        ("alpha0_deg", args.alpha0_deg), ("mach0", args.mach0), ("h0_m", args.h0_m),
+        ("command_mps2", args.command_mps2), ("reward", args.reward),
+        ("substeps", args.substeps)) if value is not None}
+    gains = np.array(args.gains)
+    returns = []
+    try:
+        with AirframeEnv(args.target, **defaults) as env:
+            print(f"gains K_DC,K_A,K_I,K_g = {','.join(f'{g:g}' for g in gains)}; "
+                  f"server {env.server_spec.server_version or '?'} at {args.target}")
+            for k in range(args.episodes):
+                total, steps, start, last, terminated = fly_episode(env, gains, args.seed + k)
+                end = "terminated (diverged)" if terminated else "truncated"
+                print(f"episode {k}: seed {start['seed']}  alpha0 {np.degrees(start['alpha']):+7.2f} deg"
+                      f"  Mach {start['mach']:.3f}  h {start['h']:8.1f} m  ->  return {total:12.6f}"
+                      f"  ({steps} steps, {end}, final a_z {last['az']:8.2f} m/s^2)")
+                returns.append(total)
+    except EnvError as error:
+        print(f"aeropilot.fly: {error}", file=sys.stderr)
+        return 1
+    print(f"mean return {np.mean(returns):.6f} over {len(returns)} episodes "
+          f"(median {np.median(returns):.6f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
