@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The main job on a small default: install what is missing, build, start an
+# env server on a free loopback port and fly a few episodes from Python with
+# constant gains, printing their returns.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash tools/install_deps.sh
+bash tools/build.sh
+
+log=$(mktemp)
+build/bin/aeropilot-env-server --address 127.0.0.1:0 >"$log" 2>&1 &
+server=$!
+trap 'kill -TERM $server 2>/dev/null; wait $server 2>/dev/null; rm -f "$log"' EXIT
+target=""
+for _ in $(seq 100); do
+  target=$(sed -n 's/.*listening on \([^ ]*\).*/\1/p' "$log" | head -1)
+  [[ -n "$target" ]] && break
+  sleep 0.1
+done
+[[ -n "$target" ]] || { echo "env server did not start:"; cat "$log"; exit 1; }
+echo "env server at $target"
+PYTHONPATH=client/python /usr/bin/python3 -m aeropilot.fly --target "$target" \
+  --episodes "${EPISODES:-5}" --gains 1.2,0.01,5,-0.25 --seed "${SEED:-1}"
