@@ -1,0 +1,36 @@
+// Observation normalisation applied before the networks: x_n = (x - offset) / scale.
+// The paper divides (alpha, M, h) by (20 deg, 4, 14000 m) with zero offset;
+// "normalisation off" is offset 0, scale 1.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace aeropilot::nn {
+
+class ObservationNormaliser {
+ public:
+  ObservationNormaliser() = default;
+  // Throws std::invalid_argument if sizes differ or a scale is not finite and > 0.
+  ObservationNormaliser(std::vector<double> offset, std::vector<double> scale);
+
+  // Identity normalisation of `n` inputs.
+  static ObservationNormaliser Identity(int n);
+  // The paper's (alpha, M, h) / (20 deg, 4, 14000 m).
+  static ObservationNormaliser PaperGains();
+
+  int size() const { return static_cast<int>(scale_.size()); }
+  double Apply(int i, double x) const { return (x - offset_[i]) / scale_[i]; }
+  const std::vector<double>& offset() const { return offset_; }
+  const std::vector<double>& scale() const { return scale_; }
+
+  nlohmann::json ToJson() const;
+  static ObservationNormaliser FromJson(const nlohmann::json& j);
+
+ private:
+  std::vector<double> offset_, scale_;
+};
+
+}  // namespace aeropilot::nn
