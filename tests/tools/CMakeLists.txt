@@ -1,0 +1,1 @@
+aeropilot_test(tools_nelder_mead_test SOURCES nelder_mead_test.cc LIBS aeropilot_gainfit)
