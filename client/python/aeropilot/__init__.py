@@ -2,8 +2,9 @@
 
 ``AirframeEnv`` is one episode behind the Gymnasium API, ``VectorAirframeEnv``
 many episodes over one ``Session`` stream with numpy arrays in and out, and
-``get_spec`` the server's description of spaces, options and limits. Server
-errors are raised as ``EnvError`` (``InvalidArgumentError`` for bad input).
+``get_spec`` the server's description of spaces, options and limits, and
+``Policy`` a trained actor loaded from a checkpoint. Server errors are raised
+as ``EnvError`` (``InvalidArgumentError`` for bad input).
 """
 import os as _os
 
@@ -26,13 +27,17 @@ from aeropilot.spaces import Box
 from aeropilot.spec import EnvSpec, get_spec
 from aeropilot.env import AirframeEnv
 from aeropilot.vector_env import VectorAirframeEnv
+from aeropilot.policy import Policy
+from aeropilot.checkpoint import CheckpointError
 
 __all__ = [
     "AirframeEnv",
     "Box",
+    "CheckpointError",
     "EnvError",
     "EnvSpec",
     "InvalidArgumentError",
+    "Policy",
     "VectorAirframeEnv",
     "get_spec",
 ]

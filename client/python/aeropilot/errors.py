@@ -40,6 +40,7 @@ def rpc_errors(target=None):
     except grpc.RpcError as rpc_error:
         code = rpc_error.code() if hasattr(rpc_error, "code") else grpc.StatusCode.UNKNOWN
         message = rpc_error.details() if hasattr(rpc_error, "details") else str(rpc_error)
-        if code == grpc.StatusCode.UNAVAILABLE and target is not None:
+        if target is not None and code in (grpc.StatusCode.UNAVAILABLE,
+                                           grpc.StatusCode.DEADLINE_EXCEEDED):
             message = f"cannot reach the env server at {target}: {message}"
         raise error_from_status(code, message or "") from rpc_error

@@ -22,7 +22,8 @@ class VectorAirframeEnv:
 
     ``reset(seed=None, options=None) -> (obs, infos)``: ``seed`` an int gives
     sub-env i the seed ``seed + i`` (a sequence gives one seed per sub-env);
-    ``options`` (one dict) applies to every sub-env for this reset.
+    ``options``, one dict, applies to every sub-env for this reset, or a
+    sequence of num_envs dicts gives each sub-env its own.
     ``step(actions) -> (obs, rewards, terminated, truncated, infos)`` with
     ``actions`` of shape (num_envs, action_dim); obs has shape (num_envs,
     obs_dim); rewards, terminated and truncated are arrays of num_envs;
@@ -34,7 +35,8 @@ class VectorAirframeEnv:
     sub-env instead of stepping it, ignoring its action, and returns its
     reset observation with reward 0 and terminated = truncated = False
     (``infos["autoreset"]`` is True for it). Like Gymnasium's own auto-reset,
-    this reset uses the constructor's defaults only (not reset()'s options);
+    this reset uses the constructor's defaults only (not reset()'s options,
+    except that the current action_mode is kept);
     its seed is drawn from the sub-env's generator if reset() was seeded,
     else the server picks a fresh one.
 
@@ -70,16 +72,19 @@ class VectorAirframeEnv:
     def reset(self, *, seed=None, options=None):
         self._require_open()
         seeds = self._seed_list(seed)
+        merged = [{**self._defaults, **o} for o in self._options_list(options)]
+        modes = {o.get("action_mode", "gains") for o in merged}
+        if len(modes) > 1:
+            raise ValueError(f"options: every sub-env needs the same action_mode, got {sorted(modes)}")
         for i, s in enumerate(seeds):
             if s is not None:
                 self._rngs[i] = np.random.default_rng(s)
             elif self._rngs[i] is not None:
                 seeds[i] = int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
-        merged = {**self._defaults, **opts.check_options(options)}
         indices = list(range(self.num_envs))
         request = self._reset_request(indices, merged, seeds)
         reply = self._session.call("reset", request)
-        self._set_spaces(merged.get("action_mode", "gains"))
+        self._set_spaces(modes.pop())
         self._store_reset(indices, reply.episodes)
         self._needs_reset[:] = False
         self._reset_done = True
@@ -106,8 +111,10 @@ class VectorAirframeEnv:
         if to_reset:
             seeds = [int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
                      if self._rngs[i] is not None else None for i in to_reset]
-            sent.append(("reset", to_reset, self._session.send(
-                "reset", self._reset_request(to_reset, self._defaults, seeds))))
+            # The batch keeps one action mode even if reset() changed it.
+            autoreset_options = {**self._defaults, "action_mode": self.action_mode}
+            request = self._reset_request(to_reset, [autoreset_options] * len(to_reset), seeds)
+            sent.append(("reset", to_reset, self._session.send("reset", request)))
         if to_step:
             rows = actions.tolist()
             request = env_pb2.StepRequest(steps=[
@@ -190,11 +197,20 @@ class VectorAirframeEnv:
             raise ValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
         return [opts.check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
 
+    def _options_list(self, options):
+        if options is None or hasattr(options, "items"):
+            return [opts.check_options(options)] * self.num_envs
+        options = list(options)
+        if len(options) != self.num_envs:
+            raise ValueError(f"options: expected a dict or {self.num_envs} dicts, got {len(options)}")
+        return [opts.check_options(o, f"options[{i}]") for i, o in enumerate(options)]
+
     def _reset_request(self, indices, options, seeds):
+        """Reset items for sub-envs ``indices``, with options[k] and seeds[k] for the k-th."""
         return env_pb2.ResetRequest(episodes=[
             env_pb2.ResetRequest.Item(episode_id=self._ids[i],
-                                      options=opts.to_proto(options, s))
-            for i, s in zip(indices, seeds)])
+                                      options=opts.to_proto(o, s))
+            for i, o, s in zip(indices, options, seeds)])
 
     def _store_reset(self, indices, episodes):
         for i, episode in zip(indices, episodes):

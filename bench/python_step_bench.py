@@ -1,0 +1,159 @@
+#!/usr/bin/python3
+"""Python client benchmark: AirframeEnv.step latency and VectorAirframeEnv throughput.
+
+    /usr/bin/python3 bench/python_step_bench.py [--target HOST:PORT] [--steps 20000]
+
+Without --target it starts build/bin/aeropilot-env-server (or $AEROPILOT_BIN_DIR's) on a
+free loopback port and stops it at the end. Prints Markdown tables:
+  - AirframeEnv.step latency (p50, p99, mean) over --steps steps, for the unary and the
+    private-Session transports, and the bare generated stub's unary Step for comparison
+    (what the wrapper costs on top of gRPC);
+  - VectorAirframeEnv env-steps/s for each --num-envs (one Session stream).
+Episodes are reset when they end; resets are not timed.
+"""
+import argparse
+import os
+import pathlib
+import re
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "client" / "python"))
+
+import aeropilot  # noqa: E402
+from aeropilot.channel import env_stub, open_channel  # noqa: E402
+from aeropilot.v1 import env_pb2  # noqa: E402
+
+GAINS = np.array([1.2, 0.01, 5.0, -0.25])
+START = {"alpha0_deg": 0.0, "mach0": 3.0, "h0_m": 10000.0}
+
+
+def start_server(bin_dir):
+    binary = pathlib.Path(bin_dir) / "aeropilot-env-server"
+    proc = subprocess.Popen([str(binary), "--address", "127.0.0.1:0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    found = {}
+    ready = threading.Event()
+
+    def read():
+        for line in proc.stdout:
+            m = re.search(r"listening on (\S+):(\d+)", line)
+            if m and "target" not in found:
+                found["target"] = f"{m.group(1)}:{m.group(2)}"
+                ready.set()
+        ready.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    ready.wait(20)
+    if "target" not in found:
+        proc.kill()
+        sys.exit(f"{binary} did not start")
+    return proc, found["target"]
+
+
+def percentiles_us(samples_ns):
+    us = np.asarray(samples_ns) / 1e3
+    return np.percentile(us, 50), np.percentile(us, 99), us.mean()
+
+
+def env_step_latency(target, transport, steps, warmup):
+    with aeropilot.AirframeEnv(target, transport=transport, **START) as env:
+        env.reset(seed=0)
+        samples = []
+        clock = time.perf_counter_ns
+        for k in range(warmup + steps):
+            t0 = clock()
+            _, _, terminated, truncated, _ = env.step(GAINS)
+            t1 = clock()
+            if k >= warmup:
+                samples.append(t1 - t0)
+            if terminated or truncated:
+                env.reset()
+    return percentiles_us(samples)
+
+
+def stub_step_latency(target, steps, warmup):
+    with open_channel(target) as channel:
+        stub = env_stub(channel)
+        reset = env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item(
+            options=env_pb2.EpisodeOptions(seed=0, **START))])
+        episode_id = stub.Reset(reset).episodes[0].episode_id
+        request = env_pb2.StepRequest(steps=[env_pb2.StepRequest.Item(
+            episode_id=episode_id, action=GAINS.tolist())])
+        again = env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item(
+            episode_id=episode_id, options=env_pb2.EpisodeOptions(seed=0, **START))])
+        samples = []
+        clock = time.perf_counter_ns
+        for k in range(warmup + steps):
+            t0 = clock()
+            result = stub.Step(request).results[0]
+            t1 = clock()
+            if k >= warmup:
+                samples.append(t1 - t0)
+            if result.truncated or result.terminated:
+                stub.Reset(again)
+        stub.Close(env_pb2.CloseRequest(episode_ids=[episode_id]))
+    return percentiles_us(samples)
+
+
+def vector_throughput(target, num_envs, min_env_steps, min_seconds):
+    with aeropilot.VectorAirframeEnv(target, num_envs, **START) as venv:
+        venv.reset(seed=0)
+        actions = np.tile(GAINS, (num_envs, 1))
+        for _ in range(3):
+            venv.step(actions)
+        calls, t0 = 0, time.perf_counter()
+        while True:
+            venv.step(actions)  # includes the auto-resets every 201st call
+            calls += 1
+            elapsed = time.perf_counter() - t0
+            if calls * num_envs >= min_env_steps and elapsed >= min_seconds:
+                break
+    return calls * num_envs / elapsed, elapsed / calls * 1e3
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--target", help="a running env server (default: start one)")
+    p.add_argument("--bin-dir", default=os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
+    p.add_argument("--steps", type=int, default=20000, help="timed AirframeEnv.step calls")
+    p.add_argument("--warmup", type=int, default=1000)
+    p.add_argument("--num-envs", default="1,16,256,1024,4096")
+    p.add_argument("--vector-env-steps", type=int, default=200000,
+                   help="at least this many env-steps per vector measurement")
+    p.add_argument("--vector-seconds", type=float, default=2.0)
+    args = p.parse_args()
+
+    proc = None
+    target = args.target
+    if target is None:
+        proc, target = start_server(args.bin_dir)
+    try:
+        print(f"# Python client benchmark against {target}  "
+              f"(python {sys.version.split()[0]}, grpcio {__import__('grpc').__version__}, "
+              f"{os.cpu_count()} cpus)\n")
+        print("| single-env path | p50 [us] | p99 [us] | mean [us] |")
+        print("|---|---|---|---|")
+        for name, stats in (
+                ("bare stub unary Step", stub_step_latency(target, args.steps, args.warmup)),
+                ("AirframeEnv.step (unary)", env_step_latency(target, "unary", args.steps, args.warmup)),
+                ("AirframeEnv.step (session)", env_step_latency(target, "session", args.steps, args.warmup))):
+            print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} |", flush=True)
+        print("\n| VectorAirframeEnv num_envs | env-steps/s | ms per step() |")
+        print("|---|---|---|")
+        for n in (int(x) for x in args.num_envs.split(",")):
+            rate, ms = vector_throughput(target, n, args.vector_env_steps, args.vector_seconds)
+            print(f"| {n} | {rate:,.0f} | {ms:.3f} |", flush=True)
+    finally:
+        if proc is not None:
+            proc.terminate()
+            proc.wait(timeout=10)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,102 @@
+"""Fixtures: an aeropilot-env-server on a free loopback port, and the package on sys.path.
+
+The server binary is looked up in $AEROPILOT_BIN_DIR (default: the repository's
+build/bin). Tests skip, saying why, only when that binary does not exist.
+"""
+import json
+import os
+import pathlib
+import re
+import subprocess
+import sys
+import threading
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "client" / "python"))
+
+import aeropilot  # noqa: E402  (needs the path above)
+
+BIN_DIR = pathlib.Path(os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
+SERVER = BIN_DIR / "aeropilot-env-server"
+REFERENCE_DIR = pathlib.Path(os.environ.get("AEROPILOT_REFERENCE_DIR",
+                                            REPO.parent / "shared" / "reference"))
+_LISTENING = re.compile(r"listening on (\S+):(\d+)")
+_START_TIMEOUT_S = 20.0
+
+
+class ServerProcess:
+    """A running aeropilot-env-server; ``target`` is its HOST:PORT."""
+
+    def __init__(self, args=()):
+        self.output = []
+        self.process = subprocess.Popen(
+            [str(SERVER), "--address", "127.0.0.1:0", *args],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        found = threading.Event()
+        self.target = None
+
+        def read_output():
+            for line in self.process.stdout:
+                self.output.append(line)
+                match = _LISTENING.search(line)
+                if match and self.target is None:
+                    self.target = f"{match.group(1)}:{match.group(2)}"
+                    found.set()
+            found.set()  # the process ended
+
+        self._reader = threading.Thread(target=read_output, daemon=True)
+        self._reader.start()
+        if not found.wait(_START_TIMEOUT_S) or self.target is None:
+            self.stop()
+            raise RuntimeError(f"{SERVER} did not print 'listening on HOST:PORT':\n"
+                               + "".join(self.output))
+
+    def alive(self):
+        return self.process.poll() is None
+
+    def stop(self):
+        """SIGTERM, then the exit code (killed after 10 s)."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self._reader.join(timeout=5)
+        return self.process.returncode
+
+
+@pytest.fixture(scope="session")
+def server():
+    if not SERVER.exists():
+        pytest.skip(f"{SERVER} not built (set AEROPILOT_BIN_DIR to the directory holding it)")
+    proc = ServerProcess()
+    yield proc
+    code = proc.stop()
+    assert code == 0, "env server did not exit cleanly on SIGTERM:\n" + "".join(proc.output)
+
+
+@pytest.fixture
+def target(server):
+    assert server.alive(), "env server died:\n" + "".join(server.output)
+    yield server.target
+    assert server.alive(), "env server died during the test:\n" + "".join(server.output)
+
+
+@pytest.fixture(scope="session")
+def reference_cases():
+    path = REFERENCE_DIR / "cases.json"
+    if not path.exists():
+        pytest.skip(f"{path} missing (set AEROPILOT_REFERENCE_DIR)")
+    with open(path) as f:
+        return {case["id"]: case for case in json.load(f)["cases"]}
+
+
+@pytest.fixture(params=["unary", "session"])
+def env(request, target):
+    """An AirframeEnv over each transport."""
+    with aeropilot.AirframeEnv(target, transport=request.param) as e:
+        yield e
