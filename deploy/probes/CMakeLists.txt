@@ -24,12 +24,10 @@ add_library(aeropilot_deploy_probes health_check.cc resolve_addresses.cc)
 target_include_directories(aeropilot_deploy_probes PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(aeropilot_deploy_probes PUBLIC aeropilot_health_proto gRPC::grpc++)
 
-add_executable(aeropilot_health_probe health_probe_main.cc)
-set_target_properties(aeropilot_health_probe PROPERTIES OUTPUT_NAME aeropilot-health-probe)
-target_link_libraries(aeropilot_health_probe PRIVATE aeropilot_deploy_probes CLI11::CLI11)
+add_executable(aeropilot-health-probe health_probe_main.cc)
+target_link_libraries(aeropilot-health-probe PRIVATE aeropilot_deploy_probes CLI11::CLI11)
 
-add_executable(aeropilot_env_stats env_stats_main.cc)
-set_target_properties(aeropilot_env_stats PROPERTIES OUTPUT_NAME aeropilot-env-stats)
-target_link_libraries(aeropilot_env_stats PRIVATE aeropilot_deploy_probes aeropilot_proto
+add_executable(aeropilot-env-stats env_stats_main.cc)
+target_link_libraries(aeropilot-env-stats PRIVATE aeropilot_deploy_probes aeropilot_proto
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
 
