@@ -1,0 +1,6 @@
+aeropilot_test(access_control_test
+  SOURCES access_control_test.cc test_certificates.cc
+  LIBS aeropilot_server_common aeropilot_health_proto aeropilot_proto)
+aeropilot_test(security_options_test
+  SOURCES security_options_test.cc
+  LIBS aeropilot_server_common)
