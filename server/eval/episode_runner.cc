@@ -1,0 +1,65 @@
+#include "server/eval/episode_runner.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "server/eval/oscillation.h"
+
+namespace aeropilot::eval {
+
+EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config,
+                      bool keep_trajectory) {
+  sim::Episode ep;
+  ep.Reset(config);
+  EpisodeRun run;
+  const size_t n = static_cast<size_t>(config.max_steps) + 1;
+  std::vector<double> t, az, dd;
+  t.reserve(n);
+  az.reserve(n);
+  dd.reserve(n);
+  if (keep_trajectory) {
+    run.states.reserve(n);
+    run.gains.reserve(n - 1);
+  }
+  auto record = [&] {
+    const sim::EpisodeSnapshot s = ep.Snapshot();
+    t.push_back(s.t);
+    az.push_back(s.az);
+    dd.push_back(s.delta_dot);
+    run.metrics.peak_abs_delta_rad = std::max(run.metrics.peak_abs_delta_rad, std::abs(s.delta));
+    run.metrics.peak_abs_delta_dot_rad_s =
+        std::max(run.metrics.peak_abs_delta_dot_rad_s, std::abs(s.delta_dot));
+    if (keep_trajectory) run.states.push_back(s);
+    return s;
+  };
+  record();
+  bool alpha_ok = true;
+  double ret = 0.0;
+  while (!ep.done()) {
+    const sim::PlantState& x = ep.state();
+    const sim::Gains g = policy.GainsAt(x[sim::kAlpha], x[sim::kMach], x[sim::kH]);
+    const auto a = g.ToArray();
+    const sim::StepOutcome out = ep.Step(a);
+    ret += out.reward;
+    if (keep_trajectory) run.gains.push_back(g);
+    if (out.terminated) {
+      run.metrics.terminated = true;
+      break;
+    }
+    const sim::EpisodeSnapshot s = record();
+    if (!(std::abs(s.alpha) < kStableAlphaLimitRad)) alpha_ok = false;
+  }
+  run.metrics.episode_return = ret;
+  run.metrics.step = ComputeStepMetrics(t, az, config.command_mps2);
+  if (run.metrics.terminated) {
+    run.metrics.stable = false;
+  } else {
+    OscillationOptions o;
+    o.from_t = 0.5 * t.back();
+    o.amplitude_floor = kEpisodeOscillationFloor;
+    run.metrics.stable = alpha_ok && !AnalyseOscillation(t, dd, o).growing;
+  }
+  return run;
+}
+
+}  // namespace aeropilot::eval

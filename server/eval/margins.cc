@@ -1,0 +1,259 @@
+#include "server/eval/margins.h"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "server/eval/oscillation.h"
+#include "server/sim/closed_loop.h"
+#include "server/sim/constants.h"
+
+namespace aeropilot::eval {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+bool Stopped(const std::atomic<bool>* stop) { return stop && stop->load(std::memory_order_relaxed); }
+
+// The delay line: the autopilot's fin command at every substep boundary;
+// read back at t - delay by linear interpolation (zero before t = 0, when
+// the autopilot output was zero; extrapolated from the last two samples if
+// the delay is shorter than a substep).
+class DelayLine {
+ public:
+  DelayLine(double h, size_t capacity) : h_(h) { v_.reserve(capacity); }
+  void Push(double v) { v_.push_back(v); }
+  double At(double t) const {
+    if (t <= 0.0 || v_.empty()) return v_.empty() ? 0.0 : (t < 0.0 ? 0.0 : v_[0]);
+    const double pos = t / h_;
+    size_t i = static_cast<size_t>(pos);
+    if (i + 1 >= v_.size()) i = v_.size() >= 2 ? v_.size() - 2 : 0;
+    if (v_.size() < 2) return v_.back();
+    const double f = pos - static_cast<double>(i);
+    return v_[i] + f * (v_[i + 1] - v_[i]);
+  }
+
+ private:
+  double h_;
+  std::vector<double> v_;
+};
+
+bool Finite(const sim::PlantState& x) {
+  for (double v : x) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
+                                      double h0_m, const MarginOptions& o,
+                                      const LoopPerturbation& p) {
+  BrokenLoopResponse r;
+  sim::PlantState x{};
+  x[sim::kAlpha] = o.alpha0_rad;
+  x[sim::kTheta] = o.alpha0_rad;  // level flight, as sim::Episode starts
+  x[sim::kMach] = o.mach0;
+  x[sim::kH] = h0_m;
+  const int steps = static_cast<int>(std::lround(o.duration_s / sim::kControlDt));
+  const double h = sim::kControlDt / o.substeps;
+  r.t.reserve(steps + 1);
+  r.fine_t.reserve(static_cast<size_t>(steps) * o.substeps + 1);
+  auto sample = [&](double t) {
+    r.t.push_back(t);
+    r.az.push_back(sim::NormalAcceleration(model, x));
+    r.delta.push_back(x[sim::kDelta]);
+    r.alpha.push_back(x[sim::kAlpha]);
+    r.mach.push_back(x[sim::kMach]);
+  };
+  sample(0.0);
+  r.analysis_from_s = o.analysis_from_s;
+  // Running mean of delta_dot over the last control step (a ring of substeps).
+  std::vector<double> ring(o.substeps, 0.0);
+  double ring_sum = 0.0;
+  size_t ring_pos = 0;
+
+  sim::ControlInput u;
+  u.mode = sim::ControlInput::Mode::kThreeLoop;
+  u.az_cmd = o.command_mps2;
+  const bool delayed = p.delay_s > 0.0;
+  DelayLine line(h, static_cast<size_t>(steps) * o.substeps + 2);
+  double t = 0.0;
+  for (int k = 0; k < steps; ++k) {
+    u.gains = policy.GainsAt(x[sim::kAlpha], x[sim::kMach], x[sim::kH]);
+    for (int s = 0; s < o.substeps; ++s) {
+      if (!delayed) {
+        u.loop_gain = p.gain;
+        u.fin_offset = 0.0;
+        sim::Rk4Step(model, u, h, x);
+      } else {
+        // The actuator sees k delta_c(t - delay); the autopilot itself
+        // (integrator included) runs undelayed inside the same RK4.
+        line.Push(sim::CommandedFin(model, x, u));
+        sim::ControlInput ud = u;
+        ud.loop_gain = 0.0;
+        auto deriv = [&](const sim::PlantState& xs, double ts) {
+          ud.fin_offset = p.gain * line.At(ts - p.delay_s);
+          return sim::ClosedLoopDerivative(model, xs, ud);
+        };
+        sim::PlantState tmp;
+        const sim::PlantState k1 = deriv(x, t);
+        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k1[i];
+        const sim::PlantState k2 = deriv(tmp, t + 0.5 * h);
+        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k2[i];
+        const sim::PlantState k3 = deriv(tmp, t + 0.5 * h);
+        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + h * k3[i];
+        const sim::PlantState k4 = deriv(tmp, t + h);
+        for (int i = 0; i < sim::kStateSize; ++i) {
+          x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+      }
+      t = (static_cast<double>(k) * o.substeps + s + 1) * h;
+      if (!Finite(x) || !(std::abs(x[sim::kAlpha]) < o.divergence_limit_rad) ||
+          !(std::abs(x[sim::kDelta]) < o.divergence_limit_rad)) {
+        r.diverged = true;
+        return r;
+      }
+      ring_sum += x[sim::kDeltaDot] - ring[ring_pos];
+      ring[ring_pos] = x[sim::kDeltaDot];
+      ring_pos = (ring_pos + 1) % ring.size();
+      if (k > 0) {  // once the ring holds a full control step
+        r.fine_t.push_back(t - 0.5 * sim::kControlDt);
+        r.fine_delta_dot.push_back(ring_sum / o.substeps);
+      }
+    }
+    sample((k + 1) * sim::kControlDt);
+  }
+  return r;
+}
+
+bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz) {
+  if (r.diverged) return true;
+  OscillationOptions o;
+  o.from_t = r.analysis_from_s;
+  o.amplitude_floor = kMarginOscillationFloor;
+  o.min_half_cycles = 6;
+  const OscillationAnalysis a = AnalyseOscillation(r.fine_t, r.fine_delta_dot, o);
+  if (frequency_hz) *frequency_hz = a.frequency_hz;
+  return r.diverged || a.growing;
+}
+
+LinearCrossCheck LinearMarginsAtPostStepTrim(const GainPolicy& policy,
+                                             const sim::AirframeModel& model, double h0_m,
+                                             const MarginOptions& o) {
+  LinearCrossCheck c;
+  auto gains_at = [&](double alpha) { return policy.GainsAt(alpha, o.mach0, h0_m); };
+  c.trim = TrimClosedLoop(model, gains_at, o.command_mps2, o.mach0, h0_m);
+  const sim::Gains g = gains_at(c.trim.alpha);
+  c.margins = ComputeLinearMargins(MakeBrokenLoop(Linearise(model, c.trim), model.actuator, g));
+  return c;
+}
+
+HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const MarginOptions& o,
+                                  const std::atomic<bool>* stop,
+                                  const std::function<void()>& on_trial) {
+  const sim::AirframeModel model;
+  HeightMarginResult res;
+  res.height_m = h0_m;
+  auto trial = [&](const LoopPerturbation& p, double* f = nullptr) {
+    BrokenLoopResponse r = SimulateBrokenLoop(policy, model, h0_m, o, p);
+    const bool unstable = IsUnstable(r, f);
+    if (on_trial) on_trial();
+    return std::make_pair(unstable, std::move(r));
+  };
+
+  auto nominal = trial({1.0, 0.0});
+  res.nominal_stable = !nominal.first;
+  res.nominal = std::move(nominal.second);
+  try {
+    res.linear = LinearMarginsAtPostStepTrim(policy, model, h0_m, o);
+    res.linear_ok = true;
+  } catch (const std::runtime_error&) {
+    res.linear_ok = false;
+  }
+  if (!res.nominal_stable) {
+    // Unstable as it stands: no margin at all.
+    res.critical_gain = 1.0;
+    res.gm_db = 0.0;
+    return res;
+  }
+
+  // Gain margin: double k until unstable, then bisect in log k.
+  double lo = 1.0, hi = 2.0;
+  BrokenLoopResponse at_hi;
+  bool found = false;
+  while (hi <= o.max_gain && !Stopped(stop)) {
+    auto r = trial({hi, 0.0});
+    if (r.first) {
+      at_hi = std::move(r.second);
+      found = true;
+      break;
+    }
+    lo = hi;
+    hi *= 2.0;
+  }
+  if (found) {
+    while (20.0 * std::log10(hi / lo) > o.gain_tolerance_db && !Stopped(stop)) {
+      const double mid = std::sqrt(lo * hi);
+      auto r = trial({mid, 0.0});
+      if (r.first) {
+        hi = mid;
+        at_hi = std::move(r.second);
+      } else {
+        lo = mid;
+      }
+    }
+    res.critical_gain = std::sqrt(lo * hi);
+    res.gm_db = 20.0 * std::log10(res.critical_gain);
+    res.at_critical_gain = std::move(at_hi);
+  } else {
+    res.critical_gain = kInf;
+    res.gm_db = kInf;
+  }
+  res.gm_pass = res.gm_db > o.min_gm_db;
+
+  // Phase margin: grow the delay until unstable, bisect, read f at the
+  // just-unstable delay.
+  double dlo = 0.0, dhi = 0.005;
+  found = false;
+  double f_hi = 0.0;
+  BrokenLoopResponse at_dhi;
+  while (dhi <= o.max_delay_s && !Stopped(stop)) {
+    double f = 0;
+    auto r = trial({1.0, dhi}, &f);
+    if (r.first) {
+      at_dhi = std::move(r.second);
+      f_hi = f;
+      found = true;
+      break;
+    }
+    dlo = dhi;
+    dhi *= 2.0;
+  }
+  if (found) {
+    while (dhi - dlo > o.delay_tolerance_s && !Stopped(stop)) {
+      const double mid = 0.5 * (dlo + dhi);
+      double f = 0;
+      auto r = trial({1.0, mid}, &f);
+      if (r.first) {
+        dhi = mid;
+        f_hi = f;
+        at_dhi = std::move(r.second);
+      } else {
+        dlo = mid;
+      }
+    }
+    res.critical_delay_s = 0.5 * (dlo + dhi);
+    res.oscillation_hz = f_hi;
+    res.pm_deg = 360.0 * f_hi * res.critical_delay_s;
+    res.at_critical_delay = std::move(at_dhi);
+  } else {
+    res.critical_delay_s = kInf;
+    res.pm_deg = kInf;
+  }
+  res.pm_pass = res.pm_deg > o.min_pm_deg;
+  return res;
+}
+
+}  // namespace aeropilot::eval

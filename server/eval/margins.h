@@ -1,0 +1,97 @@
+// Gain and phase margins by the paper's numerical method (Section VI-C):
+// a gain k or a pure delay dt before the actuator, the smallest destabilising
+// value found by bisection on the nonlinear closed loop; GM = 20 log10 k,
+// PM = 360 f dt with f the oscillation frequency read from the response. A
+// linearised cross-check at the post-step trim sits beside each result.
+// Instability test, delay line and tolerances: docs/eval.md.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <vector>
+
+#include "server/eval/gain_policy.h"
+#include "server/eval/linear_model.h"
+#include "server/sim/airframe.h"
+
+namespace aeropilot::eval {
+
+struct MarginOptions {
+  double alpha0_rad = 0.0;
+  double mach0 = 3.0;
+  double command_mps2 = 100.0;
+  double duration_s = 3.0;
+  int substeps = 20;               // RK4 substeps per 0.01 s control step
+  double gain_tolerance_db = 0.005;  // bisection stops when the bracket is this narrow
+  double delay_tolerance_s = 1e-5;
+  double max_gain = 1000.0;        // GM reported as +inf above 60 dB
+  double max_delay_s = 1.0;
+  double analysis_from_s = 0.5;    // the instability test reads the response from here on
+  double divergence_limit_rad = 1.5707963267948966;  // |alpha| or |delta| beyond: diverged
+  double min_gm_db = 6.0;          // pass/fail thresholds
+  double min_pm_deg = 45.0;
+};
+
+// What is done to the loop at the actuator input: delta_c -> k delta_c(t - delay).
+struct LoopPerturbation {
+  double gain = 1.0;
+  double delay_s = 0.0;
+};
+
+// A response sampled every control step, plus delta_dot at every substep
+// averaged over the last control step (the instability test's signal: the
+// average removes the control-rate ripple that gain-scheduled gains, held
+// per step, put on delta_dot).
+struct BrokenLoopResponse {
+  std::vector<double> t, az, delta, alpha, mach;  // every 0.01 s
+  std::vector<double> fine_t, fine_delta_dot;     // every substep (step-averaged)
+  bool diverged = false;  // non-finite state, |alpha| or |delta| beyond the limit
+  double analysis_from_s = 0.5;
+};
+
+BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
+                                      double h0_m, const MarginOptions& options,
+                                      const LoopPerturbation& perturbation);
+
+// Half-cycle amplitudes of delta_dot below this [rad/s] are not an
+// oscillation (table breakpoints and rounding leave wiggles far smaller).
+inline constexpr double kMarginOscillationFloor = 1e-4;
+
+// Unstable: diverged, or delta_dot carries a growing oscillation from
+// analysis_from_s on. `frequency_hz` receives the oscillation frequency
+// of that half when non-null.
+bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz = nullptr);
+
+struct LinearCrossCheck {
+  TrimPoint trim;
+  LinearMarginResult margins;
+};
+
+struct HeightMarginResult {
+  double height_m = 0;
+  bool nominal_stable = false;
+  double critical_gain = 0;      // +inf if nothing up to max_gain destabilises
+  double gm_db = 0;
+  double critical_delay_s = 0;
+  double oscillation_hz = 0;
+  double pm_deg = 0;
+  bool gm_pass = false, pm_pass = false;
+  LinearCrossCheck linear;
+  bool linear_ok = false;        // false if no post-step trim exists
+  BrokenLoopResponse nominal, at_critical_gain, at_critical_delay;
+};
+
+// Stops early (returns what it has) when `stop` becomes true; `on_trial` is
+// called after every simulated trial.
+HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m,
+                                  const MarginOptions& options,
+                                  const std::atomic<bool>* stop = nullptr,
+                                  const std::function<void()>& on_trial = {});
+
+// The linear cross-check alone: loop broken at the actuator input,
+// short-period model at the closed loop's steady pull-up at (mach0, h0).
+LinearCrossCheck LinearMarginsAtPostStepTrim(const GainPolicy& policy,
+                                             const sim::AirframeModel& model, double h0_m,
+                                             const MarginOptions& options);
+
+}  // namespace aeropilot::eval

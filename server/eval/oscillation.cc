@@ -1,0 +1,56 @@
+#include "server/eval/oscillation.h"
+
+#include <cmath>
+#include <vector>
+
+namespace aeropilot::eval {
+
+OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<const double> s,
+                                       const OscillationOptions& o) {
+  OscillationAnalysis r;
+  // Extrema: sign changes of the first difference (plateaus count once).
+  std::vector<double> ext_t, ext_v;
+  int prev_sign = 0;
+  for (size_t i = 1; i < s.size(); ++i) {
+    const double d = s[i] - s[i - 1];
+    const int sign = d > 0 ? 1 : (d < 0 ? -1 : 0);
+    if (sign == 0) continue;
+    if (prev_sign != 0 && sign != prev_sign && t[i - 1] >= o.from_t) {
+      ext_t.push_back(t[i - 1]);
+      ext_v.push_back(s[i - 1]);
+    }
+    prev_sign = sign;
+  }
+  // Half-cycle amplitudes at the midpoints between successive extrema.
+  std::vector<double> amp_t, amp;
+  for (size_t i = 1; i < ext_v.size(); ++i) {
+    const double a = 0.5 * std::abs(ext_v[i] - ext_v[i - 1]);
+    if (a >= o.amplitude_floor) {
+      amp_t.push_back(0.5 * (ext_t[i] + ext_t[i - 1]));
+      amp.push_back(a);
+    }
+  }
+  r.half_cycles = static_cast<int>(amp.size());
+  if (!amp.empty()) r.last_amplitude = amp.back();
+  if (r.half_cycles < o.min_half_cycles) return r;
+  const double span = amp_t.back() - amp_t.front();
+  if (span > 0) r.frequency_hz = 0.5 * (r.half_cycles - 1) / span;
+  // Least-squares slope of ln(a) against t.
+  double st = 0, sl = 0;
+  for (size_t i = 0; i < amp.size(); ++i) {
+    st += amp_t[i];
+    sl += std::log(amp[i]);
+  }
+  const double n = static_cast<double>(amp.size());
+  const double mt = st / n, ml = sl / n;
+  double num = 0, den = 0;
+  for (size_t i = 0; i < amp.size(); ++i) {
+    num += (amp_t[i] - mt) * (std::log(amp[i]) - ml);
+    den += (amp_t[i] - mt) * (amp_t[i] - mt);
+  }
+  r.growth_rate_per_s = den > 0 ? num / den : 0.0;
+  r.growing = r.growth_rate_per_s > 0.0;
+  return r;
+}
+
+}  // namespace aeropilot::eval

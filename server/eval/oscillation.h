@@ -1,0 +1,31 @@
+// The instability test shared by the margin search and the episode metrics:
+// does a signal carry a growing oscillation? It looks at the half-cycle
+// amplitudes between successive extrema, so a slow trim drift (the fin angle
+// creeping as Mach falls) does not count as divergence; only oscillation
+// amplitude does.
+#pragma once
+
+#include <span>
+
+namespace aeropilot::eval {
+
+struct OscillationOptions {
+  double from_t = 0.0;           // ignore samples before this time (the step transient)
+  double amplitude_floor = 1e-6; // half-cycle amplitudes below this are numerical noise
+  int min_half_cycles = 4;       // fewer above the floor: no sustained oscillation
+};
+
+struct OscillationAnalysis {
+  bool growing = false;        // least-squares slope of ln(amplitude) over time > 0
+  double growth_rate_per_s = 0;
+  double frequency_hz = 0;     // from the extrema times (0 if too few)
+  int half_cycles = 0;         // above the floor, from from_t on
+  double last_amplitude = 0;
+};
+
+// t increasing, s the signal sampled at t (a rate signal, e.g. delta_dot,
+// so that a slow drift contributes little to half-cycle amplitudes).
+OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<const double> s,
+                                       const OscillationOptions& options);
+
+}  // namespace aeropilot::eval
