@@ -1,0 +1,57 @@
+# Paper variant: observation normalisation off (the paper: no convergence in
+# 1000 episodes without it). Otherwise the literal recipe of paper.yaml.
+name: paper_no_normalisation
+seed: 1
+episodes: 1000                  # maximum permissible episodes
+env:
+  reward: shaped                # error against the shaped reference (Eq. 24)
+  action_mode: gains            # DDPG learns (K_DC, K_A, K_I, K_g) of the three-loop autopilot
+  initial: random               # alpha0, M0, h0 uniform over the flight envelope
+  command_mps2: 100
+  substeps: 5
+  max_steps: 200                # maximum permissible steps (2 s at Ts = 0.01 s)
+parallel:
+  episodes_per_worker: 16       # not in the paper: episodes in flight per Session stream
+  workers_per_target: 1
+observation:
+  normalise: false              # variant: raw (alpha [rad], M, h [m]) into the networks
+  critic: policy                # the critic sees the actor's observation
+action_map: paper               # tanh(z) * (3, 0.05, 100, 2)
+network:
+  actor_hidden: [64, 64]        # actor 3-64-64-4, ReLU, tanh output
+  critic_hidden: [64, 64]       # critic 7-64-64-1, ReLU, [obs; action] at the input
+  actor_output_init_scale: 1.0  # Glorot everywhere (MATLAB default)
+agent:
+  gamma: 0.99
+  tau: 0.001
+  actor_learning_rate: 0.001
+  critic_learning_rate: 0.001
+  l2: 0.006                     # on weights, both networks
+  grad_clip_norm: 1.0           # per parameter tensor (MATLAB l2norm threshold)
+  batch_size: 64
+  replay_capacity: 500000
+  updates_per_step: 1
+  warmup_steps: 0
+  critic_warmup_updates: 0
+  twin_critics: false
+  target_noise: 0.0
+  actor_delay: 1
+noise:                          # Ornstein-Uhlenbeck, MATLAB semantics, on the normalised action
+  mean: 0.0
+  theta: 0.15                   # mean attraction constant
+  sigma: [0.1]
+  sigma_decay: 1.0e-6
+  sigma_min: 0.0
+  dt: 0.01
+divergence:                     # not in the paper: |alpha| > 60 deg, a non-finite state or a
+                                # step reward below -penalty_per_step (clipped to it)
+  alpha_max_deg: 60             # ends the episode with -10 per remaining step
+  penalty_per_step: 10
+  bootstrap_on_truncation: true # the 200-step limit is a time limit, not a terminal state
+checkpoint:
+  every_episodes: 100
+  save_replay: true
+run:
+  average_window: 30
+  max_wall_s: 0
+  server_loss_timeout_s: 60

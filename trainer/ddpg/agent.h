@@ -1,0 +1,86 @@
+// DDPG (Lillicrap et al., as the paper) with the TD3 options (Fujimoto et
+// al.): twin critics with the minimum target, target policy smoothing and
+// delayed actor and target updates. The actor maps the normalised
+// observation to u in [-1, 1]^A (tanh output); the critic sees
+// [critic observation; u], i.e. actions in the normalised space.
+#pragma once
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "trainer/ddpg/replay_buffer.h"
+#include "trainer/nn/adam.h"
+#include "trainer/nn/mlp.h"
+#include "trainer/nn/tensor_archive.h"
+
+namespace aeropilot::ddpg {
+
+struct AgentOptions {
+  int obs_size = 3;
+  int critic_obs_size = 3;
+  int action_size = 4;
+  std::vector<int> actor_hidden = {64, 64};
+  std::vector<int> critic_hidden = {64, 64};
+  double actor_output_init_scale = 1.0;  // multiplies the actor's last-layer Glorot weights
+  std::vector<double> initial_u;         // if set: actor output bias = atanh(initial_u)
+  nn::AdamOptions actor_adam;
+  nn::AdamOptions critic_adam;
+  double gamma = 0.99;
+  double tau = 1e-3;
+  bool twin_critics = false;
+  double target_noise = 0.0;       // std of the target smoothing noise on u (0: off)
+  double target_noise_clip = 0.5;
+  int actor_delay = 1;             // actor and target updates every this many critic updates
+};
+
+struct UpdateStats {
+  double critic_loss = 0.0;  // mean 0.5 (Q - y)^2 of the first critic
+  double mean_q = 0.0;
+  bool actor_updated = false;
+};
+
+class Agent {
+ public:
+  // Throws std::invalid_argument naming the option on bad options.
+  Agent(const AgentOptions& options, uint64_t seed);
+
+  // u = actor(obs) for normalised observations (obs_size x n).
+  const nn::MatrixF& Act(const nn::MatrixF& obs);
+
+  // One gradient step on a mini-batch. With `train_actor` false only the
+  // critics (and their targets) learn: the critic warm-up.
+  UpdateStats Update(const Batch& batch, bool train_actor = true);
+
+  const AgentOptions& options() const { return options_; }
+  const nn::Mlp& actor() const { return actor_; }
+  nn::Mlp& mutable_actor() { return actor_; }
+  const nn::Mlp& critic(int k) const { return critics_[k]; }
+  int num_critics() const { return static_cast<int>(critics_.size()); }
+  int64_t updates() const { return updates_; }
+
+  // Networks, targets, Adam moments and counters (docs/checkpoint-format.md).
+  void AddTo(nn::TensorArchive* archive) const;
+  void ReadFrom(const nn::TensorArchive& archive);
+  std::string RngState() const;
+  void SetRngState(const std::string& text);
+
+ private:
+  void CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, UpdateStats* stats);
+
+  AgentOptions options_;
+  nn::Mlp actor_, target_actor_;
+  std::vector<nn::Mlp> critics_, target_critics_;
+  nn::Adam actor_opt_;
+  std::vector<nn::Adam> critic_opts_;
+  nn::Parameters actor_grad_;
+  std::vector<nn::Parameters> critic_grads_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<float> normal_{0.0f, 1.0f};
+  int64_t updates_ = 0;
+  // Reused buffers: one update allocates nothing once warm.
+  nn::Mlp::Workspace act_ws_, actor_ws_, target_actor_ws_, critic_ws_, target_critic_ws_;
+  nn::MatrixF next_u_, target_input_, critic_input_, y_, q_min_, dq_, dinput_, du_;
+};
+
+}  // namespace aeropilot::ddpg

@@ -1,0 +1,47 @@
+// Uniform experience replay: a ring of transitions stored column-wise in
+// float32 (one column per transition) so a mini-batch is a column gather.
+// Observations are stored already normalised; `critic_obs` is what the critic
+// sees (the actor's observation, or features of the full simulator state).
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+#include "trainer/nn/mlp.h"
+#include "trainer/nn/tensor_archive.h"
+
+namespace aeropilot::ddpg {
+
+using nn::MatrixF;
+
+struct Batch {
+  MatrixF obs, critic_obs, action, reward, next_obs, next_critic_obs, done;  // columns = samples
+};
+
+class ReplayBuffer {
+ public:
+  ReplayBuffer() = default;
+  ReplayBuffer(int64_t capacity, int obs_size, int critic_obs_size, int action_size);
+
+  // Copies one transition in, overwriting the oldest when full. `done` is 1
+  // for a terminal transition (no bootstrap), else 0.
+  void Add(const float* obs, const float* critic_obs, const float* action, float reward,
+           const float* next_obs, const float* next_critic_obs, bool done);
+
+  // Draws `n` indices uniformly with replacement into `batch` (resized).
+  void Sample(int n, std::mt19937_64& rng, Batch* batch) const;
+
+  int64_t size() const { return size_; }
+  int64_t capacity() const { return capacity_; }
+
+  // Stored transitions oldest first, as replay/* tensors (docs/checkpoint-format.md).
+  void AddTo(nn::TensorArchive* archive) const;
+  // Restores from an archive written by AddTo; throws on shape mismatch.
+  void ReadFrom(const nn::TensorArchive& archive);
+
+ private:
+  int64_t capacity_ = 0, size_ = 0, next_ = 0;
+  MatrixF obs_, critic_obs_, action_, reward_, next_obs_, next_critic_obs_, done_;
+};
+
+}  // namespace aeropilot::ddpg

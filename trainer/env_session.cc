@@ -1,0 +1,89 @@
+#include "trainer/env_session.h"
+
+namespace aeropilot::trainer {
+
+EnvSession::EnvSession(std::string target) : target_(std::move(target)) {}
+
+EnvSession::~EnvSession() { Close(); }
+
+bool EnvSession::Open(std::chrono::milliseconds timeout) {
+  Close();
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  args.SetMaxSendMessageSize(64 << 20);
+  // A fresh channel per attempt: a channel stuck in backoff would delay reconnects.
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
+  channel_ = grpc::CreateCustomChannel(target_, grpc::InsecureChannelCredentials(), args);
+  if (!channel_->WaitForConnected(std::chrono::system_clock::now() + timeout)) {
+    last_error_ = "cannot connect to " + target_;
+    channel_.reset();
+    return false;
+  }
+  stub_ = v1::EnvService::NewStub(channel_);
+  context_ = std::make_unique<grpc::ClientContext>();
+  stream_ = stub_->Session(context_.get());
+  if (!stream_) {
+    last_error_ = "cannot open a Session stream on " + target_;
+    return false;
+  }
+  return true;
+}
+
+void EnvSession::Broken(const std::string& what) {
+  last_error_ = what + " on " + target_;
+  if (context_) context_->TryCancel();
+  if (stream_) {
+    grpc::Status status = stream_->Finish();
+    if (!status.ok()) last_error_ += " (" + status.error_message() + ")";
+  }
+  stream_.reset();
+  context_.reset();
+}
+
+bool EnvSession::Send(v1::SessionRequest* request) {
+  if (!stream_) return false;
+  request->set_request_id(next_request_id_++);
+  if (!stream_->Write(*request)) {
+    Broken("stream write failed");
+    return false;
+  }
+  return true;
+}
+
+bool EnvSession::Receive(v1::SessionResponse* response) {
+  if (!stream_) return false;
+  if (!stream_->Read(response)) {
+    Broken("stream closed by the server");
+    return false;
+  }
+  return true;
+}
+
+bool EnvSession::Call(v1::SessionRequest* request, v1::SessionResponse* response) {
+  if (!Send(request) || !Receive(response)) return false;
+  if (response->request_id() != request->request_id()) {
+    Broken("response id " + std::to_string(response->request_id()) + " for request " +
+           std::to_string(request->request_id()));
+    return false;
+  }
+  if (response->has_error()) {
+    last_error_ = std::to_string(response->error().code()) + ": " + response->error().message();
+    return false;
+  }
+  return true;
+}
+
+void EnvSession::Close() {
+  if (stream_) {
+    stream_->WritesDone();
+    context_->TryCancel();
+    stream_->Finish();
+  }
+  stream_.reset();
+  context_.reset();
+  stub_.reset();
+  channel_.reset();
+}
+
+}  // namespace aeropilot::trainer
