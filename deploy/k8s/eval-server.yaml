@@ -1,0 +1,65 @@
+# The eval server: one replica (evaluations are independent calls; scale it
+# like the env servers if many run at once) behind a normal ClusterIP
+# Service, reading checkpoints from the runs volume.
+apiVersion: v1
+kind: Service
+metadata:
+  name: eval-server
+  labels: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: eval-server}
+spec:
+  selector: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: eval-server}
+  ports:
+    - name: grpc
+      port: 50051
+      targetPort: grpc
+      appProtocol: grpc
+---
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: eval-server
+  labels: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: eval-server}
+spec:
+  replicas: 1
+  selector:
+    matchLabels: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: eval-server}
+  template:
+    metadata:
+      labels: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: eval-server}
+    spec:
+      terminationGracePeriodSeconds: 20
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001
+      containers:
+        - name: eval-server
+          image: aeropilot:latest
+          imagePullPolicy: IfNotPresent
+          args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051"]
+          ports:
+            - name: grpc
+              containerPort: 50051
+          readinessProbe:
+            grpc: {port: 50051}
+            periodSeconds: 5
+          livenessProbe:
+            grpc: {port: 50051}
+            initialDelaySeconds: 5
+            periodSeconds: 10
+            failureThreshold: 3
+          resources:
+            requests: {cpu: "1", memory: 256Mi}
+            limits: {memory: 2Gi}
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities: {drop: [ALL]}
+          volumeMounts:
+            - name: runs
+              mountPath: /var/lib/aeropilot/runs
+              readOnly: true
+      volumes:
+        - name: runs
+          persistentVolumeClaim: {claimName: aeropilot-runs, readOnly: true}
