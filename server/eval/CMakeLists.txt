@@ -9,7 +9,8 @@ add_library(aeropilot_eval_core
   oscillation.cc
   response_metrics.cc
   episode_runner.cc
-  margins.cc)
+  margins.cc
+  batch.cc)
 target_include_directories(aeropilot_eval_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(aeropilot_eval_core PUBLIC aeropilot_sim Eigen3::Eigen Threads::Threads)
 target_compile_definitions(aeropilot_eval_core PRIVATE
@@ -18,3 +19,16 @@ target_compile_definitions(aeropilot_eval_core PRIVATE
 # The generator of data/baseline_gains.csv (source in tools/baseline).
 add_executable(aeropilot-baseline-table ${PROJECT_SOURCE_DIR}/tools/baseline/main.cc)
 target_link_libraries(aeropilot-baseline-table PRIVATE aeropilot_eval_core CLI11::CLI11)
+
+# Checkpoints (trainer/nn) and the protocol conversions.
+add_library(aeropilot_eval_policy checkpoint_policy.cc)
+target_link_libraries(aeropilot_eval_policy PUBLIC aeropilot_eval_core aeropilot_nn)
+
+add_library(aeropilot_eval_service request_convert.cc eval_service.cc)
+target_link_libraries(aeropilot_eval_service PUBLIC
+  aeropilot_eval_policy aeropilot_proto gRPC::grpc++)
+
+add_executable(aeropilot-eval-server main.cc)
+target_link_libraries(aeropilot-eval-server PRIVATE
+  aeropilot_eval_service aeropilot_server_common CLI11::CLI11 spdlog::spdlog)
+install(TARGETS aeropilot-eval-server RUNTIME DESTINATION bin)

@@ -1,0 +1,93 @@
+// aeropilot-eval-server: the EvalService on 127.0.0.1:50052 by default;
+// SIGTERM / SIGINT shut it down cleanly (in-flight calls get 5 s, then are
+// cancelled, which stops their work).
+#include <csignal>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+
+#include "server/common/security_flags.h"
+#include "server/common/server_security.h"
+#include "server/eval/eval_service.h"
+#include "server/eval/gain_table.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"aeropilot evaluation service (EvalService)"};
+  std::string address = "127.0.0.1:50052";
+  std::string baseline_table = aeropilot::eval::DefaultBaselineTablePath();
+  aeropilot::eval::EvalServiceOptions opt;
+  opt.threads_per_request = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int max_message_mb = 256;
+  aeropilot::common::ServerSecurityOptions security;
+  app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
+  app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
+      ->capture_default_str();
+  app.add_option("--threads-per-request", opt.threads_per_request,
+                 "worker threads of one Evaluate/Robustness/Margins call")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app.add_option("--max-episodes", opt.max_episodes, "episodes or samples per request")
+      ->check(CLI::Range(1u, 10000000u))
+      ->capture_default_str();
+  app.add_option("--max-trajectories", opt.max_trajectories,
+                 "episodes with trajectories per request")
+      ->capture_default_str();
+  app.add_option("--max-message-mb", max_message_mb, "largest response message [MiB]")
+      ->check(CLI::Range(4, 2047))
+      ->capture_default_str();
+  app.add_flag("--allow-checkpoint-paths", opt.allow_checkpoint_paths,
+               "let Policy.checkpoint_path read files on this server");
+  aeropilot::common::AddServerSecurityFlags(app, &security);
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    opt.baseline = aeropilot::eval::LoadBaselinePolicy(baseline_table);
+  } catch (const std::exception& e) {
+    spdlog::error("--baseline-table: {}", e.what());
+    return 2;
+  }
+  std::string cred_error;
+  auto creds = aeropilot::common::MakeServerCredentials(security, address, &cred_error);
+  if (!creds) {
+    spdlog::error("{}", cred_error);
+    return 2;
+  }
+
+  // Signals are taken by one thread with sigwait, never in a handler.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  aeropilot::eval::EvalServiceImpl service(opt);
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(address, creds, &port);
+  builder.SetMaxSendMessageSize(max_message_mb * 1024 * 1024);
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || port == 0) {
+    spdlog::error("--address: cannot listen on {}", address);
+    return 1;
+  }
+  spdlog::info("aeropilot-eval-server listening on {} (port {}), {}, baseline {}", address, port,
+               aeropilot::common::DescribeServerSecurity(security), baseline_table);
+
+  std::thread waiter([&] {
+    int sig = 0;
+    sigwait(&signals, &sig);
+    spdlog::info("signal {}: shutting down", sig);
+    server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  });
+  server->Wait();
+  waiter.join();
+  spdlog::info("stopped");
+  return 0;
+}
