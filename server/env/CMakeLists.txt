@@ -1,1 +1,18 @@
-# owned by its component; filled in as it lands
+# The environment service: episode registry, sessions, limits, thread pool,
+# option/proto conversion (aeropilot_env) and aeropilot-env-server.
+add_library(aeropilot_env
+  thread_pool.cc
+  episode_registry.cc
+  convert.cc
+  env_core.cc
+  env_service.cc
+  env_server.cc)
+target_include_directories(aeropilot_env PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(aeropilot_env PRIVATE AEROPILOT_VERSION="${PROJECT_VERSION}")
+target_link_libraries(aeropilot_env PUBLIC
+  aeropilot_sim aeropilot_proto gRPC::grpc++ gRPC::grpc++_reflection spdlog::spdlog
+  Threads::Threads)
+
+add_executable(aeropilot-env-server main.cc)
+target_link_libraries(aeropilot-env-server PRIVATE aeropilot_env CLI11::CLI11)
+install(TARGETS aeropilot-env-server RUNTIME DESTINATION bin)

@@ -1,0 +1,36 @@
+// Settings of one environment server (flags / config file of
+// aeropilot-env-server; tests build them directly).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace aeropilot::env {
+
+struct EnvLimits {
+  uint32_t max_episodes = 16384;             // live episodes per server
+  uint32_t max_episodes_per_session = 4096;  // live episodes per Session stream
+  uint32_t max_batch = 4096;                 // items per Reset/Step/Close request
+  double idle_expiry_s = 300.0;              // unary-Reset episodes idle this long are freed
+  uint32_t max_message_bytes = 64u << 20;    // gRPC max receive and send message size
+};
+
+struct EnvServerConfig {
+  std::string address = "127.0.0.1:50051";  // HOST:PORT; port 0 picks a free one
+  int threads = 0;                          // stepping workers; 0: hardware threads - 1
+  EnvLimits limits;
+  std::string server_id;                    // reported by Stats; empty: host name
+  // Batches of at most this many episodes step on the calling thread.
+  uint32_t inline_batch = 32;
+  // Interval of the idle-lease reaper; 0: min(idle_expiry_s / 4, 1 s).
+  double reaper_interval_s = 0.0;
+  // Keepalive pings on idle connections so vanished clients are detected and
+  // their streams (and episodes) freed.
+  int keepalive_time_ms = 30000;
+  int keepalive_timeout_ms = 10000;
+};
+
+// Returns an empty string if the settings are usable, else what is wrong.
+std::string ValidateConfig(const EnvServerConfig& config);
+
+}  // namespace aeropilot::env

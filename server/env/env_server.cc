@@ -1,0 +1,123 @@
+#include "server/env/env_server.h"
+
+#include <malloc.h>
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
+#include <grpcpp/server_builder.h>
+#include <spdlog/spdlog.h>
+
+namespace aeropilot::env {
+
+void ConfigureMalloc() {
+  // 32 MiB is glibc's largest mmap threshold on 64-bit (DEFAULT_MMAP_THRESHOLD_MAX).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
+  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  mallopt(M_ARENA_MAX, std::max(4, 2 * hw));
+}
+
+bool ParseAddress(const std::string& address, std::string* host, int* port) {
+  const size_t colon = address.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 >= address.size()) return false;
+  const std::string h = address.substr(0, colon);
+  const std::string p = address.substr(colon + 1);
+  if (h.front() == '[' ? h.back() != ']' : h.find(':') != std::string::npos) return false;
+  if (p.size() > 5 || !std::all_of(p.begin(), p.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return false;
+  const int value = std::stoi(p);
+  if (value > 65535) return false;
+  *host = h;
+  *port = value;
+  return true;
+}
+
+std::string ValidateConfig(const EnvServerConfig& c) {
+  std::string host;
+  int port = 0;
+  if (!ParseAddress(c.address, &host, &port)) {
+    return "address: '" + c.address + "' is not HOST:PORT with a port in [0, 65535]";
+  }
+  if (c.threads < 0) return "threads: must be >= 0 (0: automatic)";
+  const EnvLimits& l = c.limits;
+  if (l.max_episodes < 1) return "max-episodes: must be >= 1";
+  if (l.max_episodes > (1u << 30)) return "max-episodes: at most 2^30";
+  if (l.max_episodes_per_session < 1) return "max-episodes-per-session: must be >= 1";
+  if (l.max_batch < 1) return "max-batch: must be >= 1";
+  if (!(l.idle_expiry_s > 0)) return "idle-expiry-s: must be > 0 (inf: never)";
+  if (l.max_message_bytes < (64u << 10) || l.max_message_bytes > (1u << 31) - 1) {
+    return "max-message-bytes: must be in [65536, 2147483647]";
+  }
+  return {};
+}
+
+EnvServer::EnvServer(const EnvServerConfig& config) : config_(config) {}
+
+EnvServer::~EnvServer() {
+  if (server_ && !shut_down_) {
+    Shutdown(std::chrono::milliseconds(0));
+    Wait();
+  }
+}
+
+bool EnvServer::Start(std::string* error) {
+  const std::string why = ValidateConfig(config_);
+  if (!why.empty()) {
+    *error = why;
+    return false;
+  }
+  std::string host;
+  int requested_port = 0;
+  ParseAddress(config_.address, &host, &requested_port);
+
+  core_ = std::make_unique<EnvCore>(config_);
+  service_ = std::make_unique<EnvServiceImpl>(core_.get());
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config_.address, grpc::InsecureServerCredentials(), &port_);
+  builder.RegisterService(service_.get());
+  const int max_bytes = static_cast<int>(config_.limits.max_message_bytes);
+  builder.SetMaxReceiveMessageSize(max_bytes);
+  builder.SetMaxSendMessageSize(max_bytes);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, config_.keepalive_time_ms);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, config_.keepalive_timeout_ms);
+  // Clients may ping (their own keepalive) every 10 s without being cut off.
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  server_ = builder.BuildAndStart();
+  if (!server_ || port_ == 0) {
+    *error = "cannot listen on " + config_.address;
+    server_.reset();
+    return false;
+  }
+  bound_address_ = host + ":" + std::to_string(port_);
+  SetServing(true);
+  return true;
+}
+
+void EnvServer::SetServing(bool serving) {
+  if (!server_) return;
+  if (auto* health = server_->GetHealthCheckService()) {
+    health->SetServingStatus(serving);  // every service, "" included
+    health->SetServingStatus(v1::EnvService::service_full_name(), serving);
+  }
+}
+
+void EnvServer::Shutdown(std::chrono::milliseconds grace) {
+  if (!server_ || shut_down_) return;
+  shut_down_ = true;
+  SetServing(false);
+  server_->Shutdown(std::chrono::system_clock::now() + grace);
+}
+
+void EnvServer::Wait() {
+  if (server_) server_->Wait();
+}
+
+}  // namespace aeropilot::env

@@ -1,0 +1,63 @@
+// One running environment server: the gRPC server (EnvService, the standard
+// grpc.health.v1 health service and server reflection) over an EnvCore.
+// aeropilot-env-server's main, the tests and the benchmarks all start it
+// through this class.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include <grpcpp/server.h>
+
+#include "server/env/config.h"
+#include "server/env/env_core.h"
+#include "server/env/env_service.h"
+
+namespace aeropilot::env {
+
+// Tunes glibc malloc for large protobuf messages: a fixed mmap threshold and a
+// high trim threshold keep megabyte request/response buffers in the heap
+// instead of an mmap/munmap (and page faults) per message, and a bounded arena
+// count keeps memory from fanning out over gRPC's threads. Call once, early.
+void ConfigureMalloc();
+
+// Splits "HOST:PORT" (HOST may be a name, an IPv4 address or [IPv6]); false
+// if the form is wrong or the port is not in [0, 65535].
+bool ParseAddress(const std::string& address, std::string* host, int* port);
+
+class EnvServer {
+ public:
+  explicit EnvServer(const EnvServerConfig& config);
+  ~EnvServer();  // shuts down (immediately) if still running
+  EnvServer(const EnvServer&) = delete;
+  EnvServer& operator=(const EnvServer&) = delete;
+
+  // Binds and starts serving; on failure returns false with `error` set.
+  bool Start(std::string* error);
+
+  int port() const { return port_; }
+  // HOST:PORT with the port actually bound (e.g. "127.0.0.1:41377").
+  const std::string& address() const { return bound_address_; }
+
+  // Health of "" and "aeropilot.v1.EnvService" (SERVING after Start).
+  void SetServing(bool serving);
+  // Health NOT_SERVING, then stops accepting calls and lets the running ones
+  // (Session streams included) finish until the deadline; then cancels them.
+  void Shutdown(std::chrono::milliseconds grace);
+  void Wait();
+
+  EnvCore& core() { return *core_; }
+  grpc::Server* grpc_server() { return server_.get(); }
+
+ private:
+  EnvServerConfig config_;
+  std::unique_ptr<EnvCore> core_;
+  std::unique_ptr<EnvServiceImpl> service_;
+  std::unique_ptr<grpc::Server> server_;
+  int port_ = 0;
+  std::string bound_address_;
+  bool shut_down_ = false;
+};
+
+}  // namespace aeropilot::env

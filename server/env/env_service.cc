@@ -1,0 +1,232 @@
+#include "server/env/env_service.h"
+
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+
+namespace aeropilot::env {
+namespace {
+
+// The reactor of one unary call: finish at once with the status.
+grpc::ServerUnaryReactor* FinishWith(grpc::CallbackServerContext* context, grpc::Status status) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(std::move(status));
+  return reactor;
+}
+
+void LogRejected(const char* rpc, const grpc::Status& status) {
+  if (!status.ok()) {
+    spdlog::debug("{} rejected: code {} {}", rpc, static_cast<int>(status.error_code()),
+                  status.error_message());
+  }
+}
+
+// One Session stream. Messages are processed one at a time in arrival order
+// (a read is started only after the previous message was answered), so the
+// stream's Caller needs no lock; responses queue up and are written in order
+// while the next message is read and processed. The queue is bounded: reading
+// pauses while kMaxQueued responses wait for the client.
+class SessionReactor final
+    : public grpc::ServerBidiReactor<v1::SessionRequest, v1::SessionResponse> {
+ public:
+  explicit SessionReactor(EnvCore* core) : core_(core) {
+    core_->OpenSession(&caller_);
+    StartRead(&request_);
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) {
+      std::lock_guard<std::mutex> lock(mu_);
+      reads_done_ = true;
+      MaybeFinishLocked();
+      return;
+    }
+    std::unique_ptr<v1::SessionResponse> response = TakeResponse();
+    AnswerSessionRequest(*core_, caller_, request_, response.get());
+    std::lock_guard<std::mutex> lock(mu_);
+    if (write_failed_) {
+      // The client went away while this was processed: answer nothing more.
+      reads_done_ = true;
+      MaybeFinishLocked();
+      return;
+    }
+    queue_.push_back(std::move(response));
+    if (!writing_) {
+      writing_ = true;
+      StartWrite(queue_.front().get());
+    }
+    if (queue_.size() < kMaxQueued) {
+      StartRead(&request_);
+    } else {
+      read_paused_ = true;
+    }
+  }
+
+  void OnWriteDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    Recycle(std::move(queue_.front()));
+    queue_.pop_front();
+    writing_ = false;
+    if (!ok) {
+      // The stream is broken (client gone or cancelled): stop writing. The
+      // pending read fails too, or already has.
+      write_failed_ = true;
+      queue_.clear();
+      if (read_paused_) {
+        read_paused_ = false;
+        reads_done_ = true;
+      }
+      MaybeFinishLocked();
+      return;
+    }
+    if (!queue_.empty()) {
+      writing_ = true;
+      StartWrite(queue_.front().get());
+    }
+    if (read_paused_ && queue_.size() < kMaxQueued) {
+      read_paused_ = false;
+      StartRead(&request_);
+    }
+    MaybeFinishLocked();
+  }
+
+  void OnCancel() override { spdlog::debug("session {} cancelled", caller_.owner); }
+
+  void OnDone() override {
+    EndSession();  // if the stream ended without MaybeFinishLocked
+    delete this;
+  }
+
+ private:
+  static constexpr size_t kMaxQueued = 8;
+
+  // Frees the stream's episodes. Runs once no message is being processed
+  // (reads are done), before the status goes out, so a client that sees the
+  // stream end also sees its episodes gone.
+  void EndSession() {
+    if (ended_) return;
+    ended_ = true;
+    const size_t n = caller_.episodes.size();
+    core_->EndSession(caller_);
+    spdlog::debug("session {} ended, {} episodes freed", caller_.owner, n);
+  }
+
+  void MaybeFinishLocked() {
+    if (finished_ || writing_ || !reads_done_) return;
+    finished_ = true;
+    EndSession();
+    Finish(write_failed_ ? grpc::Status(grpc::StatusCode::CANCELLED, "stream broken")
+                         : grpc::Status::OK);
+  }
+
+  std::unique_ptr<v1::SessionResponse> TakeResponse() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (spare_.empty()) return std::make_unique<v1::SessionResponse>();
+    auto r = std::move(spare_.back());
+    spare_.pop_back();
+    return r;
+  }
+
+  // Keeps written responses to reuse their memory (Clear keeps capacity).
+  void Recycle(std::unique_ptr<v1::SessionResponse> r) {
+    if (spare_.size() < kMaxQueued) {
+      r->Clear();
+      spare_.push_back(std::move(r));
+    }
+  }
+
+  EnvCore* core_;
+  Caller caller_;  // used by the processing of one message at a time
+  v1::SessionRequest request_;
+  std::mutex mu_;
+  std::deque<std::unique_ptr<v1::SessionResponse>> queue_;  // [0] is being written
+  std::vector<std::unique_ptr<v1::SessionResponse>> spare_;
+  bool writing_ = false;
+  bool reads_done_ = false;
+  bool read_paused_ = false;
+  bool write_failed_ = false;
+  bool finished_ = false;
+  bool ended_ = false;
+};
+
+}  // namespace
+
+void AnswerSessionRequest(EnvCore& core, Caller& caller, const v1::SessionRequest& request,
+                          v1::SessionResponse* response) {
+  response->set_request_id(request.request_id());
+  grpc::Status status;
+  switch (request.kind_case()) {
+    case v1::SessionRequest::kReset:
+      status = core.Reset(request.reset(), caller, response->mutable_reset());
+      break;
+    case v1::SessionRequest::kStep:
+      status = core.Step(request.step(), caller, response->mutable_step());
+      break;
+    case v1::SessionRequest::kClose:
+      status = core.Close(request.close(), caller, response->mutable_close());
+      break;
+    case v1::SessionRequest::kSpec:
+      *response->mutable_spec() = core.spec();
+      break;
+    case v1::SessionRequest::KIND_NOT_SET:
+      status = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                            "kind: not set (send one of reset, step, close, spec)");
+      break;
+  }
+  if (!status.ok()) {
+    LogRejected("Session", status);
+    auto* error = response->mutable_error();  // replaces any partial answer
+    error->set_code(static_cast<int32_t>(status.error_code()));
+    error->set_message(status.error_message());
+  }
+}
+
+EnvServiceImpl::EnvServiceImpl(EnvCore* core) : core_(core) {}
+
+grpc::ServerUnaryReactor* EnvServiceImpl::GetSpec(grpc::CallbackServerContext* context,
+                                                  const v1::GetSpecRequest*,
+                                                  v1::GetSpecResponse* response) {
+  *response = core_->spec();
+  return FinishWith(context, grpc::Status::OK);
+}
+
+grpc::ServerUnaryReactor* EnvServiceImpl::Reset(grpc::CallbackServerContext* context,
+                                                const v1::ResetRequest* request,
+                                                v1::ResetResponse* response) {
+  grpc::Status status = core_->Reset(*request, core_->unary_caller(), response);
+  LogRejected("Reset", status);
+  return FinishWith(context, std::move(status));
+}
+
+grpc::ServerUnaryReactor* EnvServiceImpl::Step(grpc::CallbackServerContext* context,
+                                               const v1::StepRequest* request,
+                                               v1::StepResponse* response) {
+  grpc::Status status = core_->Step(*request, core_->unary_caller(), response);
+  LogRejected("Step", status);
+  return FinishWith(context, std::move(status));
+}
+
+grpc::ServerUnaryReactor* EnvServiceImpl::Close(grpc::CallbackServerContext* context,
+                                                const v1::CloseRequest* request,
+                                                v1::CloseResponse* response) {
+  grpc::Status status = core_->Close(*request, core_->unary_caller(), response);
+  LogRejected("Close", status);
+  return FinishWith(context, std::move(status));
+}
+
+grpc::ServerUnaryReactor* EnvServiceImpl::Stats(grpc::CallbackServerContext* context,
+                                                const v1::StatsRequest*,
+                                                v1::StatsResponse* response) {
+  core_->Stats(response);
+  return FinishWith(context, grpc::Status::OK);
+}
+
+grpc::ServerBidiReactor<v1::SessionRequest, v1::SessionResponse>* EnvServiceImpl::Session(
+    grpc::CallbackServerContext*) {
+  return new SessionReactor(core_);
+}
+
+}  // namespace aeropilot::env

@@ -1,0 +1,113 @@
+// aeropilot-env-server: hosts many concurrent airframe episodes behind the
+// aeropilot.v1.EnvService gRPC API (plus grpc.health.v1 and reflection).
+//
+//   aeropilot-env-server --address 127.0.0.1:0
+// prints "listening on 127.0.0.1:PORT" on stdout once it serves; logs go to
+// stderr. SIGINT/SIGTERM: health NOT_SERVING, --drain-s pause, then a graceful
+// shutdown that lets running calls finish for --shutdown-grace-s; exit 0.
+#include <pthread.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <string>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "server/env/env_server.h"
+
+int main(int argc, char** argv) {
+  using aeropilot::env::EnvServerConfig;
+  EnvServerConfig config;
+  std::string log_level = "info";
+  double drain_s = 0.0;
+  double grace_s = 5.0;
+  int port = -1;
+
+  CLI::App app{"aeropilot environment server (aeropilot.v1.EnvService over gRPC)"};
+  app.set_config("--config", "", "TOML/INI file with any of these options (flag names as keys)");
+  app.add_option("--address", config.address, "HOST:PORT to listen on; port 0 picks a free port")
+      ->capture_default_str();
+  app.add_option("--port", port, "Port, overriding the one in --address")
+      ->check(CLI::Range(0, 65535));
+  app.add_option("--threads", config.threads,
+                 "Stepping worker threads (0: hardware threads - 1; the calling thread steps too)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1024));
+  app.add_option("--max-episodes", config.limits.max_episodes, "Live episodes per server")
+      ->capture_default_str();
+  app.add_option("--max-episodes-per-session", config.limits.max_episodes_per_session,
+                 "Live episodes per Session stream")
+      ->capture_default_str();
+  app.add_option("--max-batch", config.limits.max_batch, "Items per Reset/Step/Close request")
+      ->capture_default_str();
+  app.add_option("--idle-expiry-s", config.limits.idle_expiry_s,
+                 "Seconds after which an idle unary-Reset episode is freed (inf: never)")
+      ->capture_default_str();
+  app.add_option("--max-message-bytes", config.limits.max_message_bytes,
+                 "Max gRPC message size, received and sent")
+      ->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical, off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
+  app.add_option("--server-id", config.server_id, "Identity reported by Stats (default: host name)");
+  app.add_option("--drain-s", drain_s,
+                 "On SIGINT/SIGTERM, seconds between health NOT_SERVING and the shutdown")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
+  app.add_option("--shutdown-grace-s", grace_s,
+                 "Seconds running calls (streams) may take to finish at shutdown")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
+  CLI11_PARSE(app, argc, argv);
+
+  auto logger = spdlog::stderr_color_mt("env");
+  spdlog::set_default_logger(logger);
+  spdlog::set_level(spdlog::level::from_str(log_level));
+
+  if (port >= 0) {
+    std::string host;
+    int ignored = 0;
+    if (aeropilot::env::ParseAddress(config.address, &host, &ignored)) {
+      config.address = host + ":" + std::to_string(port);
+    }
+  }
+
+  // Block the shutdown signals in every thread (gRPC's included, which start
+  // below) and wait for them here.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  aeropilot::env::ConfigureMalloc();
+  aeropilot::env::EnvServer server(config);
+  std::string error;
+  if (!server.Start(&error)) {
+    spdlog::critical("{}", error);
+    return 1;
+  }
+  spdlog::info("aeropilot-env-server on {}: {} episodes max ({} per session), batch {}, "
+               "idle expiry {} s, {} worker threads",
+               server.address(), config.limits.max_episodes,
+               config.limits.max_episodes_per_session, config.limits.max_batch,
+               config.limits.idle_expiry_s, config.threads);
+  std::cout << "listening on " << server.address() << std::endl;
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  spdlog::info("signal {}: health NOT_SERVING, shutting down", sig);
+  server.SetServing(false);
+  if (drain_s > 0) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(drain_s));
+  }
+  server.Shutdown(std::chrono::milliseconds(static_cast<long>(std::llround(grace_s * 1000))));
+  server.Wait();
+  spdlog::info("stopped");
+  return 0;
+}

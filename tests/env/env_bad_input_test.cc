@@ -1,0 +1,381 @@
+// Every malformed request of docs/bad-input.md (env part): its status code,
+// the field named in the message, the server still serving and the other
+// episodes untouched (bad batches are all-or-nothing). Plus the limits and
+// the idle expiry of unary episodes.
+#include <cmath>
+#include <functional>
+#include <limits>
+
+#include <grpcpp/generic/generic_stub.h>
+
+#include "tests/env/env_test_util.h"
+
+namespace aeropilot::env::testing {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct BadStep {
+  const char* name;
+  // Builds the bad request from a live gains episode, a live fin episode and
+  // a finished (truncated) gains episode.
+  std::function<v1::StepRequest(uint64_t gains, uint64_t fin, uint64_t done)> make;
+  grpc::StatusCode code;
+  const char* field;  // must appear in the message
+};
+
+class EnvBadInput : public ::testing::Test {
+ protected:
+  EnvBadInput() : t_(Config()) {
+    v1::ResetRequest req;
+    *req.add_episodes()->mutable_options() = Options(1);
+    auto* fin = req.add_episodes()->mutable_options();
+    *fin = Options(2);
+    fin->set_action_mode(v1::ACTION_MODE_FIN);
+    auto* short_one = req.add_episodes()->mutable_options();
+    *short_one = Options(3);
+    short_one->set_max_steps(1);
+    auto* bystander = req.add_episodes()->mutable_options();
+    *bystander = Options(4);
+    const auto ids = ResetOk(t_.stub(), req);
+    gains_ = ids[0];
+    fin_ = ids[1];
+    done_ = ids[2];
+    bystander_ = ids[3];
+    EXPECT_TRUE(StepOk(t_.stub(), StepAll({done_})).results(0).truncated());
+  }
+
+  static EnvServerConfig Config() {
+    EnvServerConfig c = TestConfig();
+    c.limits.max_batch = 8;
+    c.limits.max_episodes = 10;
+    c.limits.max_episodes_per_session = 6;
+    return c;
+  }
+
+  // The server serves and nothing else changed: the three live episodes are
+  // still at step 0 (bad batches step nothing) and the count is the same.
+  void ExpectUntouched(const std::string& what) {
+    SCOPED_TRACE(what);
+    EXPECT_TRUE(t_.Serving());
+    const auto st = t_.Stats();
+    EXPECT_EQ(st.live_episodes(), 4u);
+    v1::StepRequest probe = StepAll({gains_, bystander_});
+    auto* f = probe.add_steps();
+    f->set_episode_id(fin_);
+    f->add_action(0.01);
+    const auto r = StepOk(t_.stub(), probe);
+    ASSERT_EQ(r.results_size(), 3);
+    for (const auto& e : r.results()) EXPECT_EQ(e.state().step(), 1u) << e.episode_id();
+    // Back to step 0 for the next case.
+    v1::ResetRequest again;
+    for (uint64_t id : {gains_, bystander_}) {
+      auto* item = again.add_episodes();
+      item->set_episode_id(id);
+      *item->mutable_options() = Options(id == gains_ ? 1 : 4);
+    }
+    auto* fi = again.add_episodes();
+    fi->set_episode_id(fin_);
+    *fi->mutable_options() = Options(2);
+    fi->mutable_options()->set_action_mode(v1::ACTION_MODE_FIN);
+    ResetOk(t_.stub(), again);
+  }
+
+  static void ExpectStatus(const grpc::Status& s, grpc::StatusCode code, const std::string& field) {
+    EXPECT_EQ(s.error_code(), code) << s.error_message();
+    EXPECT_NE(s.error_message().find(field), std::string::npos)
+        << "message '" << s.error_message() << "' does not name " << field;
+  }
+
+  TestServer t_;
+  uint64_t gains_ = 0, fin_ = 0, done_ = 0, bystander_ = 0;
+};
+
+TEST_F(EnvBadInput, StepRequests) {
+  using C = grpc::StatusCode;
+  const auto with_action = [](uint64_t id, std::vector<double> a) {
+    v1::StepRequest r;
+    auto* s = r.add_steps();
+    s->set_episode_id(id);
+    for (double v : a) s->add_action(v);
+    return r;
+  };
+  // The bystander rides along first in most batches: all-or-nothing.
+  const auto after_good = [this](v1::StepRequest bad) {
+    v1::StepRequest r = StepAll({bystander_});
+    for (const auto& s : bad.steps()) *r.add_steps() = s;
+    return r;
+  };
+  const std::vector<BadStep> cases = {
+      {"three gains", [&](auto g, auto, auto) { return after_good(with_action(g, {1, 0.01, 5})); },
+       C::INVALID_ARGUMENT, "steps[1].action: expected 4 values"},
+      {"five gains",
+       [&](auto g, auto, auto) { return after_good(with_action(g, {1, 0.01, 5, -0.2, 1})); },
+       C::INVALID_ARGUMENT, "steps[1].action"},
+      {"no action", [&](auto g, auto, auto) { return after_good(with_action(g, {})); },
+       C::INVALID_ARGUMENT, "steps[1].action"},
+      {"fin episode given gains",
+       [&](auto, auto f, auto) { return after_good(with_action(f, {1, 0.01, 5, -0.2})); },
+       C::INVALID_ARGUMENT, "steps[1].action: expected 1 values"},
+      {"NaN gain",
+       [&](auto g, auto, auto) { return after_good(with_action(g, {1, 0.01, kNaN, -0.2})); },
+       C::INVALID_ARGUMENT, "steps[1].action[2] (K_I): must be finite"},
+      {"infinite gain",
+       [&](auto g, auto, auto) { return after_good(with_action(g, {kInf, 0.01, 5, -0.2})); },
+       C::INVALID_ARGUMENT, "steps[1].action[0] (K_DC)"},
+      {"-inf fin", [&](auto, auto f, auto) { return after_good(with_action(f, {-kInf})); },
+       C::INVALID_ARGUMENT, "steps[1].action[0] (delta_c)"},
+      {"unknown id", [&](auto, auto, auto) { return after_good(StepAll({123456789})); },
+       C::NOT_FOUND, "steps[1].episode_id: episode 123456789 not found"},
+      {"id 0", [&](auto, auto, auto) { return after_good(StepAll({0})); }, C::NOT_FOUND,
+       "steps[1].episode_id"},
+      {"stale generation",
+       [&](auto g, auto, auto) { return after_good(StepAll({g + (uint64_t{5} << 32)})); },
+       C::NOT_FOUND, "steps[1].episode_id"},
+      {"duplicate id",
+       [&](auto g, auto, auto) { return StepAll({g, bystander_, g}); }, C::INVALID_ARGUMENT,
+       "steps[2].episode_id: episode"},
+      {"truncated episode", [&](auto, auto, auto d) { return after_good(StepAll({d})); },
+       C::FAILED_PRECONDITION, "steps[1].episode_id"},
+      {"empty batch", [&](auto, auto, auto) { return v1::StepRequest{}; }, C::INVALID_ARGUMENT,
+       "steps: empty"},
+      {"batch over the limit",
+       [&](auto g, auto, auto) {
+         std::vector<uint64_t> many(9, g);
+         return StepAll(many);
+       },
+       C::RESOURCE_EXHAUSTED, "steps: 9 items exceed the batch limit of 8"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const grpc::Status s = StepStatus(t_.stub(), c.make(gains_, fin_, done_));
+    ExpectStatus(s, c.code, c.field);
+    ExpectUntouched(c.name);
+    // The same through a Session stream: an in-band Error, the stream lives.
+  }
+}
+
+TEST_F(EnvBadInput, ResetRequests) {
+  using C = grpc::StatusCode;
+  struct Case {
+    const char* name;
+    std::function<void(v1::EpisodeOptions*)> edit;
+    const char* field;
+  };
+  const std::vector<Case> option_cases = {
+      {"alpha0 above 20 deg", [](auto* o) { o->set_alpha0_deg(25); },
+       "episodes[1].options.alpha0_deg: 25 is outside [-20, 20]"},
+      {"alpha0 NaN", [](auto* o) { o->set_alpha0_deg(kNaN); },
+       "episodes[1].options.alpha0_deg: must be finite"},
+      {"mach0 below 2", [](auto* o) { o->set_mach0(1.5); }, "episodes[1].options.mach0"},
+      {"mach0 inf", [](auto* o) { o->set_mach0(kInf); }, "episodes[1].options.mach0"},
+      {"h0 negative", [](auto* o) { o->set_h0_m(-1); }, "episodes[1].options.h0_m"},
+      {"command NaN", [](auto* o) { o->set_command_mps2(kNaN); },
+       "episodes[1].options.command_mps2"},
+      {"command huge", [](auto* o) { o->set_command_mps2(1e6); },
+       "episodes[1].options.command_mps2"},
+      {"substeps 0", [](auto* o) { o->set_substeps(0); },
+       "episodes[1].options.substeps: 0 is outside [1, 1000]"},
+      {"substeps 1001", [](auto* o) { o->set_substeps(1001); }, "episodes[1].options.substeps"},
+      {"max_steps 0", [](auto* o) { o->set_max_steps(0); }, "episodes[1].options.max_steps"},
+      {"reward 7", [](auto* o) { o->set_reward(static_cast<v1::RewardVariant>(7)); },
+       "episodes[1].options.reward: 7 is not a RewardVariant"},
+      {"action_mode -1", [](auto* o) { o->set_action_mode(static_cast<v1::ActionMode>(-1)); },
+       "episodes[1].options.action_mode"},
+      {"aero_scale of 5",
+       [](auto* o) {
+         for (int i = 0; i < 5; ++i) o->add_aero_scale(1);
+       },
+       "episodes[1].options.aero_scale: 5 factors given, expected 0 or 9"},
+      {"aero_scale of 10",
+       [](auto* o) {
+         for (int i = 0; i < 10; ++i) o->add_aero_scale(1);
+       },
+       "episodes[1].options.aero_scale"},
+      {"aero_scale NaN",
+       [](auto* o) {
+         for (int i = 0; i < 9; ++i) o->add_aero_scale(i == 4 ? kNaN : 1.0);
+       },
+       "episodes[1].options.aero_scale[4] (d_n): must be finite"},
+      {"aero_scale negative",
+       [](auto* o) {
+         for (int i = 0; i < 9; ++i) o->add_aero_scale(i == 6 ? -0.5 : 1.0);
+       },
+       "episodes[1].options.aero_scale[6] (b_m)"},
+  };
+  for (const auto& c : option_cases) {
+    SCOPED_TRACE(c.name);
+    v1::ResetRequest req;
+    req.add_episodes();  // a good new episode first: must not be created
+    v1::EpisodeOptions* o = req.add_episodes()->mutable_options();
+    c.edit(o);
+    ExpectStatus(ResetStatus(t_.stub(), req), C::INVALID_ARGUMENT, c.field);
+    ExpectUntouched(c.name);
+  }
+
+  struct IdCase {
+    const char* name;
+    std::function<v1::ResetRequest()> make;
+    grpc::StatusCode code;
+    const char* field;
+  };
+  const auto reset_ids = [](std::vector<uint64_t> ids) {
+    v1::ResetRequest r;
+    for (uint64_t id : ids) r.add_episodes()->set_episode_id(id);
+    return r;
+  };
+  const std::vector<IdCase> id_cases = {
+      {"unknown id", [&] { return reset_ids({0, 424242}); }, C::NOT_FOUND,
+       "episodes[1].episode_id: episode 424242 not found"},
+      {"duplicate id", [&] { return reset_ids({gains_, 0, gains_}); }, C::INVALID_ARGUMENT,
+       "episodes[2].episode_id"},
+      {"empty batch", [&] { return v1::ResetRequest{}; }, C::INVALID_ARGUMENT, "episodes: empty"},
+      {"batch over the limit", [&] { return NewEpisodes(9); }, C::RESOURCE_EXHAUSTED,
+       "episodes: 9 items exceed the batch limit of 8"},
+      {"server limit", [&] { return NewEpisodes(8, {}); }, C::RESOURCE_EXHAUSTED,
+       "episodes: creating 8 episodes would exceed the server limit of 10"},
+  };
+  for (const auto& c : id_cases) {
+    SCOPED_TRACE(c.name);
+    ExpectStatus(ResetStatus(t_.stub(), c.make()), c.code, c.field);
+    ExpectUntouched(c.name);
+  }
+}
+
+TEST_F(EnvBadInput, SessionErrorsAreInBand) {
+  SessionClient s(t_.stub());
+  const auto mine = s.ResetIds(NewEpisodes(2, Options(5)));
+  ASSERT_EQ(mine.size(), 2u);
+  struct Case {
+    const char* name;
+    v1::SessionRequest request;
+    grpc::StatusCode code;
+    const char* field;
+  };
+  std::vector<Case> cases;
+  {
+    v1::SessionRequest r;
+    *r.mutable_step() = StepAll(mine, {1, 2});
+    cases.push_back({"short action", r, grpc::StatusCode::INVALID_ARGUMENT, "steps[0].action"});
+  }
+  {
+    v1::SessionRequest r;
+    *r.mutable_step() = StepAll({mine[0], gains_});  // a unary episode
+    cases.push_back({"foreign id", r, grpc::StatusCode::NOT_FOUND, "steps[1].episode_id"});
+  }
+  {
+    v1::SessionRequest r;
+    *r.mutable_reset() = NewEpisodes(5);  // 2 + 5 > 6 per session
+    cases.push_back({"per-session limit", r, grpc::StatusCode::RESOURCE_EXHAUSTED,
+                     "episodes: creating 5 episodes would exceed the per-session limit of 6"});
+  }
+  {
+    v1::SessionRequest r;
+    r.mutable_reset()->add_episodes()->mutable_options()->set_substeps(0);
+    cases.push_back({"bad option", r, grpc::StatusCode::INVALID_ARGUMENT,
+                     "episodes[0].options.substeps"});
+  }
+  {
+    v1::SessionRequest r;
+    cases.push_back({"no kind", r, grpc::StatusCode::INVALID_ARGUMENT, "kind: not set"});
+  }
+  {
+    v1::SessionRequest r;
+    r.mutable_step();
+    cases.push_back({"empty step", r, grpc::StatusCode::INVALID_ARGUMENT, "steps: empty"});
+  }
+  for (auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const auto resp = s.Call(c.request);
+    ASSERT_TRUE(resp.has_error());
+    EXPECT_EQ(resp.error().code(), static_cast<int>(c.code)) << resp.error().message();
+    EXPECT_NE(resp.error().message().find(c.field), std::string::npos) << resp.error().message();
+    // The stream lives on and its episodes were not stepped.
+    const auto ok = s.Call([&] {
+      v1::SessionRequest r;
+      r.mutable_spec();
+      return r;
+    }());
+    EXPECT_TRUE(ok.has_spec());
+  }
+  const auto st = s.Step(StepAll(mine));
+  ASSERT_TRUE(st.has_step());
+  EXPECT_EQ(st.step().results(0).state().step(), 1u);
+  EXPECT_TRUE(s.End().ok());
+  ExpectUntouched("after the session");
+}
+
+TEST_F(EnvBadInput, OversizedMessageIsRefusedByGrpc) {
+  EnvServerConfig config = TestConfig();
+  config.limits.max_message_bytes = 64 << 10;
+  TestServer small(config);
+  const auto ids = ResetOk(small.stub(), NewEpisodes(1));
+  v1::StepRequest huge = StepAll(ids);
+  for (int i = 0; i < 20000; ++i) huge.mutable_steps(0)->add_action(1.0);
+  const grpc::Status s = StepStatus(small.stub(), huge);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_TRUE(small.Serving());
+  EXPECT_EQ(StepOk(small.stub(), StepAll(ids)).results(0).state().step(), 1u);
+}
+
+TEST_F(EnvBadInput, UnparsableBytesAreRefused) {
+  grpc::GenericStub generic(t_.channel());
+  const std::string garbage = "\xff\xff\xff\xff\x0f not a protobuf";
+  grpc::Slice slice(garbage);
+  grpc::ByteBuffer request(&slice, 1);
+  grpc::ByteBuffer response;
+  grpc::ClientContext ctx;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status status;
+  generic.UnaryCall(&ctx, "/aeropilot.v1.EnvService/Step", grpc::StubOptions(), &request,
+                    &response, [&](grpc::Status s) {
+                      std::lock_guard<std::mutex> lock(mu);
+                      status = s;
+                      done = true;
+                      cv.notify_all();
+                    });
+  std::unique_lock<std::mutex> lock(mu);
+  cv.wait(lock, [&] { return done; });
+  // gRPC's callback API answers a request it cannot deserialise with
+  // UNIMPLEMENTED before the service sees it (docs/bad-input.md).
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED) << status.error_message();
+  lock.unlock();
+  ExpectUntouched("garbage bytes");
+}
+
+TEST(EnvExpiry, IdleUnaryEpisodesExpireAndAnswerNotFound) {
+  EnvServerConfig config = TestConfig();
+  config.limits.idle_expiry_s = 0.3;
+  config.reaper_interval_s = 0.02;
+  TestServer t(config);
+  const auto idle = ResetOk(t.stub(), NewEpisodes(3, Options(1)));
+  const auto busy = ResetOk(t.stub(), NewEpisodes(1, Options(2)));
+  SessionClient s(t.stub());
+  const auto streamed = s.ResetIds(NewEpisodes(2));
+  // Keep one episode in use for 0.6 s: stepping renews its lease.
+  const auto start = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - start < std::chrono::milliseconds(600)) {
+    StepOk(t.stub(), StepAll(busy));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(Eventually([&] { return t.Stats().episodes_expired() == 3; }));
+  const grpc::Status gone = StepStatus(t.stub(), StepAll({idle[1]}));
+  EXPECT_EQ(gone.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(gone.error_message().find("steps[0].episode_id"), std::string::npos);
+  EXPECT_NE(gone.error_message().find("expired"), std::string::npos) << gone.error_message();
+  v1::ResetRequest re;
+  re.add_episodes()->set_episode_id(idle[0]);
+  EXPECT_EQ(ResetStatus(t.stub(), re).error_code(), grpc::StatusCode::NOT_FOUND);
+  // The busy one and the stream's (no lease: they live as long as the stream) survive.
+  EXPECT_EQ(StepOk(t.stub(), StepAll(busy)).results(0).state().step() > 0, true);
+  const auto r = s.Step(StepAll(streamed));
+  ASSERT_TRUE(r.has_step()) << r.error().message();
+  EXPECT_EQ(t.Stats().live_episodes(), 3u);
+  EXPECT_TRUE(s.End().ok());
+}
+
+}  // namespace
+}  // namespace aeropilot::env::testing

@@ -1,0 +1,219 @@
+// Pieces of the env server without gRPC: thread pool, episode registry (ids,
+// generations, free list, limits, idle reaping), lock ordering, conversions.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numeric>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "server/env/convert.h"
+#include "server/env/env_server.h"
+#include "server/env/episode_registry.h"
+#include "server/env/thread_pool.h"
+
+namespace aeropilot::env {
+namespace {
+
+TEST(EnvThreadPool, CoversTheRangeOnceFromManyCallers) {
+  ThreadPool pool(3);
+  std::vector<std::thread> callers;
+  std::atomic<int> bad{0};
+  for (int c = 0; c < 4; ++c) {
+    callers.emplace_back([&, c] {
+      for (int rep = 0; rep < 200; ++rep) {
+        const size_t n = static_cast<size_t>(1 + (rep * 37 + c) % 3000);
+        std::vector<std::atomic<int>> hits(n);
+        pool.ParallelFor(n, 16, [&](size_t b, size_t e) {
+          for (size_t i = b; i < e; ++i) hits[i].fetch_add(1);
+        });
+        for (auto& h : hits) {
+          if (h.load() != 1) ++bad;
+        }
+      }
+    });
+  }
+  for (auto& t : callers) t.join();
+  EXPECT_EQ(bad.load(), 0);
+}
+
+TEST(EnvThreadPool, SmallRangesRunInlineAndZeroWorkersWork) {
+  ThreadPool pool(2);
+  const auto me = std::this_thread::get_id();
+  bool inline_ran = false;
+  pool.ParallelFor(10, 32, [&](size_t b, size_t e) {
+    EXPECT_EQ(b, 0u);
+    EXPECT_EQ(e, 10u);
+    inline_ran = std::this_thread::get_id() == me;
+  });
+  EXPECT_TRUE(inline_ran);
+  ThreadPool none(0);
+  size_t sum = 0;
+  none.ParallelFor(1000, 1, [&](size_t b, size_t e) {
+    for (size_t i = b; i < e; ++i) sum += i;
+  });
+  EXPECT_EQ(sum, 999u * 1000u / 2u);
+  pool.ParallelFor(0, 1, [](size_t, size_t) { FAIL(); });
+}
+
+TEST(EnvRegistry, IdsEncodeSlotAndGeneration) {
+  EpisodeRegistry r(1000);
+  std::vector<Slot*> slots;
+  ASSERT_TRUE(r.Allocate(3, &slots));
+  EXPECT_EQ(r.live(), 3u);
+  std::set<EpisodeId> ids;
+  for (Slot* s : slots) {
+    std::lock_guard<std::mutex> lock(s->mu);
+    EpisodeRegistry::Publish(*s, 7, NowNs());
+    ids.insert(s->id());
+    EXPECT_EQ(r.SlotFor(s->id()), s);
+    EXPECT_EQ(EpisodeRegistry::Check(*s, s->id(), 7), Lookup::kLive);
+    EXPECT_EQ(EpisodeRegistry::Check(*s, s->id(), 8), Lookup::kOtherOwner);
+  }
+  EXPECT_EQ(ids.size(), 3u);
+  EXPECT_EQ(*ids.begin(), 1u);  // first occupant of slot 0
+  EXPECT_EQ(r.SlotFor(0), nullptr);
+  EXPECT_EQ(r.SlotFor(1001), nullptr);
+  EXPECT_EQ(r.SlotFor(500), nullptr);  // slab never allocated
+  Slot* s0 = slots[0];
+  const EpisodeId old_id = s0->id();
+  {
+    std::lock_guard<std::mutex> lock(s0->mu);
+    r.Free(*s0, EndReason::kClosed);
+    EXPECT_EQ(EpisodeRegistry::Check(*s0, old_id, 7), Lookup::kClosed);
+  }
+  EXPECT_EQ(r.live(), 2u);
+  std::vector<Slot*> again;
+  ASSERT_TRUE(r.Allocate(1, &again));
+  ASSERT_EQ(again[0], s0);  // LIFO reuse
+  {
+    std::lock_guard<std::mutex> lock(s0->mu);
+    EpisodeRegistry::Publish(*s0, 7, NowNs());
+    EXPECT_NE(s0->id(), old_id);
+    EXPECT_EQ(s0->id() & 0xffffffffu, old_id & 0xffffffffu);
+    EXPECT_EQ(EpisodeRegistry::Check(*s0, old_id, 7), Lookup::kClosed);
+    EXPECT_EQ(EpisodeRegistry::Check(*s0, s0->id(), 7), Lookup::kLive);
+  }
+}
+
+TEST(EnvRegistry, CapacityIsAHardLimit) {
+  EpisodeRegistry r(300);  // two slabs, the second partial
+  std::vector<Slot*> slots;
+  ASSERT_TRUE(r.Allocate(299, &slots));
+  std::vector<Slot*> more;
+  EXPECT_FALSE(r.Allocate(2, &more));
+  EXPECT_TRUE(more.empty());
+  ASSERT_TRUE(r.Allocate(1, &more));
+  EXPECT_EQ(r.live(), 300u);
+  EXPECT_FALSE(r.Allocate(1, &more));
+  std::set<uint32_t> indices;
+  for (Slot* s : slots) indices.insert(s->index);
+  indices.insert(more[0]->index);
+  EXPECT_EQ(indices.size(), 300u);
+  EXPECT_EQ(*indices.rbegin(), 299u);  // never past the capacity
+  r.Abandon(more);
+  EXPECT_EQ(r.live(), 299u);
+}
+
+TEST(EnvRegistry, ReapIdleFreesOnlyIdleUnaryEpisodes) {
+  EpisodeRegistry r(100);
+  std::vector<Slot*> slots;
+  ASSERT_TRUE(r.Allocate(3, &slots));
+  const int64_t t0 = 1000;
+  for (int i = 0; i < 3; ++i) {
+    std::lock_guard<std::mutex> lock(slots[i]->mu);
+    EpisodeRegistry::Publish(*slots[i], i == 2 ? 5 : kUnaryOwner, t0);
+  }
+  slots[1]->last_used_ns.store(t0 + 500);
+  EXPECT_EQ(r.ReapIdle(t0 + 100), 1u);  // slot 0 only; slot 2 is a stream's
+  EXPECT_EQ(r.live(), 2u);
+  EXPECT_EQ(EpisodeRegistry::Check(*slots[0], 1, kUnaryOwner), Lookup::kExpired);
+  // A busy (locked) slot is skipped.
+  slots[1]->mu.lock();
+  EXPECT_EQ(r.ReapIdle(t0 + 1000), 0u);
+  slots[1]->mu.unlock();
+  EXPECT_EQ(r.ReapIdle(t0 + 1000), 1u);
+}
+
+TEST(EnvLockSet, LocksEachSlotOnceInIndexOrderWithoutDeadlock) {
+  EpisodeRegistry r(64);
+  std::vector<Slot*> slots;
+  ASSERT_TRUE(r.Allocate(64, &slots));
+  std::atomic<int> rounds{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      std::vector<Slot*> mine(slots);
+      for (int k = 0; k < 2000; ++k) {
+        std::rotate(mine.begin(), mine.begin() + (k * 7 + t) % 64, mine.end());
+        std::vector<Slot*> set(mine.begin(), mine.begin() + 10);
+        set.push_back(set[0]);  // a duplicate is locked once
+        LockSet locks;
+        locks.LockAll(set);
+        ++rounds;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(rounds.load(), 8000);
+}
+
+TEST(EnvConvert, OptionsRoundTripAndDefaults) {
+  v1::EpisodeOptions o;
+  sim::EpisodeRequest req;
+  ASSERT_EQ(ToEpisodeRequest(o, "x.", &req), "");
+  EXPECT_FALSE(req.seed || req.alpha0_deg || req.reward || req.action_mode || req.aero_scale);
+  o.set_reward(v1::REWARD_VARIANT_UNSHAPED);
+  o.set_action_mode(v1::ACTION_MODE_FIN);
+  o.set_substeps(7);
+  ASSERT_EQ(ToEpisodeRequest(o, "x.", &req), "");
+  EXPECT_EQ(*req.reward, sim::RewardVariant::kUnshaped);
+  EXPECT_EQ(*req.action_mode, sim::ActionMode::kFin);
+  EXPECT_EQ(*req.substeps, 7);
+  o.add_aero_scale(1.0);
+  EXPECT_EQ(ToEpisodeRequest(o, "x.", &req).rfind("x.aero_scale: 1 factors given", 0), 0u);
+
+  // A drawn alpha0 is echoed as degrees that convert back to the same radians.
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    sim::EpisodeRequest r;
+    r.seed = seed;
+    const auto config = sim::ResolveEpisodeConfig(r, 0);
+    v1::EpisodeOptions out;
+    FillResolvedOptions(r, config, &out);
+    EXPECT_EQ(out.alpha0_deg() * sim::kDegToRad, config.alpha0_rad) << seed;
+  }
+}
+
+TEST(EnvConfig, AddressesAndLimitsAreValidated) {
+  std::string host;
+  int port = -1;
+  EXPECT_TRUE(ParseAddress("127.0.0.1:0", &host, &port));
+  EXPECT_EQ(host, "127.0.0.1");
+  EXPECT_EQ(port, 0);
+  EXPECT_TRUE(ParseAddress("[::1]:50051", &host, &port));
+  EXPECT_EQ(host, "[::1]");
+  EXPECT_TRUE(ParseAddress("localhost:8080", &host, &port));
+  EXPECT_FALSE(ParseAddress("127.0.0.1", &host, &port));
+  EXPECT_FALSE(ParseAddress(":50051", &host, &port));
+  EXPECT_FALSE(ParseAddress("127.0.0.1:70000", &host, &port));
+  EXPECT_FALSE(ParseAddress("127.0.0.1:abc", &host, &port));
+  EXPECT_FALSE(ParseAddress("::1:5", &host, &port));
+  EnvServerConfig c;
+  EXPECT_EQ(ValidateConfig(c), "");
+  c.limits.max_batch = 0;
+  EXPECT_NE(ValidateConfig(c).find("max-batch"), std::string::npos);
+  c = {};
+  c.limits.idle_expiry_s = -1;
+  EXPECT_NE(ValidateConfig(c).find("idle-expiry-s"), std::string::npos);
+  c = {};
+  c.address = "nowhere";
+  EnvServer server(c);
+  std::string error;
+  EXPECT_FALSE(server.Start(&error));
+  EXPECT_NE(error.find("address"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace aeropilot::env
