@@ -77,7 +77,9 @@ int main(int argc, char** argv) {
     spdlog::error("--address: cannot listen on {}", address);
     return 1;
   }
-  spdlog::info("aeropilot-eval-server listening on {} (port {}), {}, baseline {}", address, port,
+  // "listening on HOST:PORT" with the bound port (scripts and tests parse it).
+  const std::string host = address.substr(0, address.rfind(':'));
+  spdlog::info("aeropilot-eval-server listening on {}:{}, {}, baseline {}", host, port,
                aeropilot::common::DescribeServerSecurity(security), baseline_table);
 
   std::thread waiter([&] {

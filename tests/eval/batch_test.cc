@@ -1,0 +1,105 @@
+#include <atomic>
+
+#include <gtest/gtest.h>
+
+#include "server/eval/batch.h"
+#include "server/eval/gain_policy.h"
+#include "server/sim/options.h"
+
+namespace aeropilot::eval {
+namespace {
+
+const std::string kTable =
+    std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv";
+
+std::vector<sim::EpisodeConfig> RobustnessConfigs(uint64_t seed, int n, double u) {
+  std::vector<sim::EpisodeConfig> c(n);
+  for (int i = 0; i < n; ++i) {
+    c[i].alpha0_rad = 0;
+    c[i].mach0 = 3;
+    c[i].h0_m = 10000;
+    c[i].aero_scale = DrawAeroScale(SeedFor(seed, i), u);
+  }
+  return c;
+}
+
+TEST(Robustness, DrawsAreBoundedAndDeterministicBySeed) {
+  for (int i = 0; i < 100; ++i) {
+    const auto s = DrawAeroScale(SeedFor(5, i), 0.4);
+    for (double f : s) {
+      EXPECT_GE(f, 0.6);
+      EXPECT_LT(f, 1.4);
+    }
+  }
+  EXPECT_EQ(DrawAeroScale(SeedFor(5, 3), 0.4), DrawAeroScale(SeedFor(5, 3), 0.4));
+  EXPECT_NE(DrawAeroScale(SeedFor(5, 3), 0.4), DrawAeroScale(SeedFor(6, 3), 0.4));
+  EXPECT_NE(SeedFor(5, 3), SeedFor(5, 4));
+}
+
+TEST(Robustness, SameSeedSameResultsWhateverTheThreadCount) {
+  const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
+  const auto configs = RobustnessConfigs(11, 40, 0.4);
+  std::vector<EpisodeRun> a, b, c;
+  ASSERT_TRUE(RunEpisodes(p, configs, false, 1, nullptr, nullptr, &a));
+  ASSERT_TRUE(RunEpisodes(p, configs, false, 2, nullptr, nullptr, &b));
+  ASSERT_TRUE(RunEpisodes(p, RobustnessConfigs(12, 40, 0.4), false, 2, nullptr, nullptr, &c));
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].metrics.episode_return, b[i].metrics.episode_return);
+  }
+  EXPECT_NE(Summarise(a).median_return, Summarise(c).median_return);
+}
+
+TEST(Robustness, BaselineStaysStableUnderFortyPercent) {
+  // SPEC: 98.5 % stable over 200 samples at alpha0 0, Mach 3, 10 km.
+  const auto p = LoadBaselinePolicy(kTable);
+  std::vector<EpisodeRun> runs;
+  ASSERT_TRUE(RunEpisodes(*p, RobustnessConfigs(1, 200, 0.4), false, 2, nullptr, nullptr, &runs));
+  EXPECT_GE(Summarise(runs).fraction_stable, 0.95);
+}
+
+TEST(Evaluate, BaselineOverTheEnvelopeScoresLikeSpec) {
+  // SPEC: median shaped return about -27 over 200 random envelope starts.
+  const auto p = LoadBaselinePolicy(kTable);
+  std::vector<sim::EpisodeConfig> configs;
+  for (int i = 0; i < 200; ++i) configs.push_back(sim::ResolveEpisodeConfig({}, SeedFor(2026, i)));
+  std::vector<EpisodeRun> runs;
+  ASSERT_TRUE(RunEpisodes(*p, configs, false, 2, nullptr, nullptr, &runs));
+  const BatchSummary s = Summarise(runs);
+  EXPECT_GE(s.median_return, -27.0);
+  EXPECT_GE(s.fraction_stable, 0.9);
+  EXPECT_EQ(s.metrics.size(), 8u);
+}
+
+TEST(Evaluate, NominalBaselineEpisodeIsTheBestEpisodeOfThePaper) {
+  // SPEC: the gain-scheduled design at alpha0 0, Mach 3, 6 km scores about -0.55.
+  const auto p = LoadBaselinePolicy(kTable);
+  sim::EpisodeConfig c;
+  c.alpha0_rad = 0;
+  c.mach0 = 3;
+  c.h0_m = 6000;
+  const EpisodeRun r = RunEpisode(*p, c, true);
+  EXPECT_TRUE(r.metrics.stable);
+  EXPECT_GT(r.metrics.episode_return, -1.5);
+  EXPECT_EQ(r.states.size(), 201u);
+  EXPECT_EQ(r.gains.size(), 200u);
+}
+
+TEST(Evaluate, DivergingGainsAreUnstable) {
+  const ConstantGainPolicy p({1.2, 0.01, 5, 0.5});  // K_g of the wrong sign
+  sim::EpisodeConfig c;
+  const EpisodeRun r = RunEpisode(p, c, false);
+  EXPECT_FALSE(r.metrics.stable);
+}
+
+TEST(ParallelFor, StopsHandingOutWork) {
+  std::atomic<bool> stop{false};
+  std::atomic<int> ran{0};
+  const size_t n = ParallelFor(1000, 2, &stop, [&](size_t) {
+    if (++ran == 10) stop = true;
+  });
+  EXPECT_LT(n, 1000u);
+  EXPECT_GE(n, 10u);
+}
+
+}  // namespace
+}  // namespace aeropilot::eval

@@ -1,0 +1,286 @@
+// EvalService in-process on a loopback port: results, bad input statuses,
+// cancellation and deadlines stopping the work, checkpoints.
+#include <chrono>
+#include <memory>
+#include <thread>
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "aeropilot/v1/eval.grpc.pb.h"
+#include "server/eval/eval_service.h"
+#include "server/eval/gain_policy.h"
+#include "trainer/nn/policy.h"
+
+namespace aeropilot::eval {
+namespace {
+
+const std::string kTable =
+    std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv";
+
+class EvalServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    EvalServiceOptions o;
+    o.baseline = LoadBaselinePolicy(kTable);
+    o.max_trajectories = 50;
+    service_ = std::make_unique<EvalServiceImpl>(o);
+    grpc::ServerBuilder b;
+    int port = 0;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    b.RegisterService(service_.get());
+    server_ = b.BuildAndStart();
+    ASSERT_NE(port, 0);
+    stub_ = v1::EvalService::NewStub(grpc::CreateChannel(
+        "127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  }
+  void TearDown() override { server_->Shutdown(std::chrono::system_clock::now()); }
+
+  // Reads a stream to its end: the final result (if any), progress count, status.
+  template <typename Resp, typename Reader>
+  grpc::Status Drain(Reader& reader, Resp* last, int* progress = nullptr) {
+    Resp r;
+    int n = 0;
+    while (reader->Read(&r)) {
+      if (r.has_progress()) {
+        ++n;
+      } else {
+        *last = r;
+      }
+    }
+    if (progress) *progress = n;
+    return reader->Finish();
+  }
+
+  grpc::Status Evaluate(const v1::EvaluateRequest& req, v1::EvaluateResponse* out) {
+    grpc::ClientContext ctx;
+    auto reader = stub_->Evaluate(&ctx, req);
+    return Drain(reader, out);
+  }
+  grpc::Status Margins(const v1::MarginsRequest& req, v1::MarginsResponse* out) {
+    grpc::ClientContext ctx;
+    auto reader = stub_->Margins(&ctx, req);
+    return Drain(reader, out);
+  }
+  grpc::Status Robustness(const v1::RobustnessRequest& req, v1::RobustnessResponse* out) {
+    grpc::ClientContext ctx;
+    auto reader = stub_->Robustness(&ctx, req);
+    return Drain(reader, out);
+  }
+
+  std::unique_ptr<EvalServiceImpl> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<v1::EvalService::Stub> stub_;
+};
+
+v1::Policy Gains(double kdc, double ka, double ki, double kg) {
+  v1::Policy p;
+  auto* g = p.mutable_constant_gains();
+  g->set_k_dc(kdc);
+  g->set_k_a(ka);
+  g->set_k_i(ki);
+  g->set_k_g(kg);
+  return p;
+}
+
+v1::Policy Baseline() {
+  v1::Policy p;
+  p.mutable_baseline();
+  return p;
+}
+
+TEST_F(EvalServiceTest, EvaluateSummarisesAndReturnsTrajectories) {
+  v1::EvaluateRequest req;
+  *req.mutable_policy() = Baseline();
+  req.set_count(8);
+  req.set_seed(3);
+  req.set_include_trajectories(true);
+  v1::EvaluateResponse resp;
+  ASSERT_TRUE(Evaluate(req, &resp).ok());
+  const auto& r = resp.result();
+  EXPECT_EQ(r.policy_name(), "baseline");
+  EXPECT_EQ(r.summary().episodes(), 8u);
+  EXPECT_EQ(r.summary().metrics_size(), 8);
+  ASSERT_EQ(r.episodes_size(), 8);
+  EXPECT_EQ(r.episodes(0).trajectory().states_size(), 201);
+  EXPECT_EQ(r.episodes(0).trajectory().gains_size(), 200);
+  EXPECT_TRUE(r.episodes(0).options().has_alpha0_deg());
+  // Same seed, same episodes.
+  v1::EvaluateResponse again;
+  ASSERT_TRUE(Evaluate(req, &again).ok());
+  EXPECT_EQ(again.result().summary().median_return(), r.summary().median_return());
+  EXPECT_EQ(again.result().episodes(5).options().h0_m(), r.episodes(5).options().h0_m());
+}
+
+TEST_F(EvalServiceTest, ExplicitScenariosWithDefaults) {
+  v1::EvaluateRequest req;
+  *req.mutable_policy() = Gains(1.2, 0.01, 5, -0.25);
+  auto* s = req.add_scenarios();
+  s->set_alpha0_deg(0);
+  s->set_mach0(3);
+  s->set_h0_m(10000);
+  req.mutable_defaults()->set_substeps(10);
+  req.set_include_episodes(true);
+  v1::EvaluateResponse resp;
+  ASSERT_TRUE(Evaluate(req, &resp).ok());
+  ASSERT_EQ(resp.result().episodes_size(), 1);
+  EXPECT_EQ(resp.result().episodes(0).options().substeps(), 10u);
+  // Reference case pub01 (same start and gains; its 5-vs-10-substep
+  // difference is 4e-6 relative): return -3.1035204428480503.
+  EXPECT_NEAR(resp.result().episodes(0).metrics().episode_return(), -3.1035204428480503, 3e-4);
+}
+
+TEST_F(EvalServiceTest, BadInputNamesTheField) {
+  struct Case {
+    std::function<void(v1::EvaluateRequest*)> edit;
+    std::string message_start;
+  };
+  const std::vector<Case> cases = {
+      {[](auto* r) { r->clear_policy(); }, "policy: set one of"},
+      {[](auto* r) { *r->mutable_policy() = Gains(1, NAN, 1, -1); },
+       "policy.constant_gains.k_a: must be finite"},
+      {[](auto* r) { r->mutable_policy()->set_checkpoint("not a checkpoint"); },
+       "policy.checkpoint: "},
+      {[](auto* r) { r->mutable_policy()->set_checkpoint_path("/etc/passwd"); },
+       "policy.checkpoint_path: reading files is disabled"},
+      {[](auto* r) {
+         r->set_count(0);
+         r->add_scenarios()->set_substeps(0);
+       }, "scenarios[0].substeps: 0 is outside"},
+      {[](auto* r) {
+         r->set_count(0);
+         r->add_scenarios()->set_mach0(9);
+       }, "scenarios[0].mach0: 9 is outside"},
+      {[](auto* r) {
+         r->set_count(0);
+         r->add_scenarios()->add_aero_scale(1.0);
+       },
+       "scenarios[0].aero_scale: 1 factors given, expected 0 or 9"},
+      {[](auto* r) {
+         r->set_count(0);
+         r->add_scenarios()->set_action_mode(v1::ACTION_MODE_FIN);
+       },
+       "scenarios[0].action_mode:"},
+      {[](auto* r) { r->mutable_defaults()->set_command_mps2(0); },
+       "defaults.command_mps2: must be nonzero"},
+      {[](auto* r) { r->set_count(1000000000); }, "count: 1000000000 episodes exceed"},
+      {[](auto* r) {
+         r->set_count(100);
+         r->set_include_trajectories(true);
+       },
+       "include_trajectories: at most 50"},
+  };
+  for (const auto& c : cases) {
+    v1::EvaluateRequest req;
+    *req.mutable_policy() = Baseline();
+    req.set_count(2);
+    c.edit(&req);
+    v1::EvaluateResponse resp;
+    const grpc::Status st = Evaluate(req, &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.message_start;
+    EXPECT_EQ(st.error_message().rfind(c.message_start, 0), 0u)
+        << st.error_message() << " vs " << c.message_start;
+  }
+  v1::RobustnessRequest rr;
+  *rr.mutable_policy() = Baseline();
+  rr.set_uncertainty(1.5);
+  v1::RobustnessResponse rresp;
+  grpc::Status st = Robustness(rr, &rresp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(st.error_message().rfind("uncertainty:", 0), 0u) << st.error_message();
+  v1::MarginsRequest mr;
+  *mr.mutable_policy() = Baseline();
+  mr.add_heights_m(-5);
+  v1::MarginsResponse mresp;
+  st = Margins(mr, &mresp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(st.error_message().rfind("heights_m[0]:", 0), 0u) << st.error_message();
+  mr.clear_heights_m();
+  mr.set_substeps(0);
+  st = Margins(mr, &mresp);
+  EXPECT_EQ(st.error_message().rfind("substeps:", 0), 0u) << st.error_message();
+}
+
+TEST_F(EvalServiceTest, CancellationStopsTheWork) {
+  v1::EvaluateRequest req;
+  *req.mutable_policy() = Baseline();
+  req.set_count(100000);  // ~30 s of work on two threads
+  grpc::ClientContext ctx;
+  auto reader = stub_->Evaluate(&ctx, req);
+  v1::EvaluateResponse r;
+  ASSERT_TRUE(reader->Read(&r));  // a first progress message
+  EXPECT_TRUE(r.has_progress());
+  const auto t0 = std::chrono::steady_clock::now();
+  ctx.TryCancel();
+  while (reader->Read(&r)) {
+  }
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  // The server is free again quickly: a small request completes at once.
+  v1::EvaluateRequest small;
+  *small.mutable_policy() = Baseline();
+  small.set_count(2);
+  v1::EvaluateResponse resp;
+  EXPECT_TRUE(Evaluate(small, &resp).ok());
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+}
+
+TEST_F(EvalServiceTest, DeadlineStopsTheWork) {
+  v1::RobustnessRequest req;
+  *req.mutable_policy() = Baseline();
+  req.set_samples(100000);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(300));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto reader = stub_->Robustness(&ctx, req);
+  v1::RobustnessResponse r;
+  int progress = 0;
+  const grpc::Status st = Drain(reader, &r, &progress);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_FALSE(r.has_result());
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.0);
+}
+
+TEST_F(EvalServiceTest, MarginsOfTheBaselinePassWithResponses) {
+  v1::MarginsRequest req;
+  *req.mutable_policy() = Baseline();
+  req.set_include_responses(true);
+  v1::MarginsResponse resp;
+  ASSERT_TRUE(Margins(req, &resp).ok());
+  ASSERT_EQ(resp.result().heights_size(), 3);
+  for (const auto& h : resp.result().heights()) {
+    EXPECT_TRUE(h.gm_pass()) << h.height_m();
+    EXPECT_TRUE(h.pm_pass()) << h.height_m();
+    EXPECT_TRUE(h.linear().closed_loop_stable());
+    EXPECT_EQ(h.nominal_response().t_size(), 301);
+    EXPECT_GT(h.delay_response().t_size(), 10);
+  }
+  EXPECT_EQ(resp.result().heights(0).height_m(), 6000);
+}
+
+TEST_F(EvalServiceTest, CheckpointBytesAreAPolicy) {
+  // An actor with zero weights outputs tanh(0) = 0: the sign-aware map's
+  // midpoints (1.5, 0.025, 50, -1), the same as those constant gains.
+  nn::Mlp actor({3, 8, 4}, nn::OutputActivation::kTanh);
+  nn::Policy policy(nn::ObservationNormaliser({0, 0, 0}, {0.349, 4, 14000}), actor,
+                    nn::ActionMap::SignAwareGains(), "gains");
+  v1::EvaluateRequest req;
+  req.mutable_policy()->set_checkpoint(policy.ToBytes());
+  req.mutable_policy()->set_name("zero-actor");
+  req.set_count(4);
+  req.set_seed(9);
+  v1::EvaluateResponse a, b;
+  ASSERT_TRUE(Evaluate(req, &a).ok());
+  EXPECT_EQ(a.result().policy_name(), "zero-actor");
+  *req.mutable_policy() = Gains(1.5, 0.025, 50, -1);
+  ASSERT_TRUE(Evaluate(req, &b).ok());
+  EXPECT_NEAR(a.result().summary().median_return(), b.result().summary().median_return(),
+              1e-3 * std::abs(b.result().summary().median_return()));
+  // A fin-mode actor is not a gain policy.
+  nn::Policy fin(nn::ObservationNormaliser({0, 0, 0, 0, 0, 0}, {1, 1, 1, 1, 1, 1}),
+                 nn::Mlp({6, 4, 1}, nn::OutputActivation::kTanh), nn::ActionMap::Fin(), "fin");
+  req.mutable_policy()->set_checkpoint(fin.ToBytes());
+  EXPECT_EQ(Evaluate(req, &a).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+}  // namespace
+}  // namespace aeropilot::eval

@@ -1,0 +1,92 @@
+// Margins against SPEC's independent computation (constant gains) and the
+// baseline's pass/fail, by the nonlinear method and the linear cross-check.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "server/eval/gain_policy.h"
+#include "server/eval/margins.h"
+#include "server/eval/gain_table.h"
+
+namespace aeropilot::eval {
+namespace {
+
+const std::string kTable =
+    std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv";
+
+struct SpecMargins {
+  double h, gm_db, pm_deg;
+};
+
+TEST(Margins, ConstantGainsLinearCrossCheckMatchesSpec) {
+  const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
+  const sim::AirframeModel model;
+  for (const SpecMargins& s : {SpecMargins{6000, 15.95, 62.4}, SpecMargins{8000, 18.40, 64.2},
+                               SpecMargins{10000, 20.98, 64.8}}) {
+    const LinearCrossCheck c = LinearMarginsAtPostStepTrim(p, model, s.h, MarginOptions{});
+    EXPECT_TRUE(c.margins.closed_loop_stable);
+    EXPECT_NEAR(c.margins.gm_db, s.gm_db, 0.5) << s.h;
+    EXPECT_NEAR(c.margins.pm_deg, s.pm_deg, 2.0) << s.h;
+  }
+}
+
+TEST(Margins, ConstantGainsNonlinearMatchesSpec) {
+  const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
+  const MarginOptions o;
+  // SPEC: 6 km 16.3 dB, 63.3 deg (32.4 ms at 5.43 Hz); 8 km 19.1 dB, 65.4 deg.
+  const HeightMarginResult m6 = ComputeMargins(p, 6000, o);
+  EXPECT_TRUE(m6.nominal_stable);
+  EXPECT_NEAR(m6.gm_db, 16.3, 0.5);
+  EXPECT_NEAR(m6.pm_deg, 63.3, 2.0);
+  EXPECT_NEAR(m6.critical_delay_s, 0.0324, 0.0015);
+  EXPECT_NEAR(m6.oscillation_hz, 5.43, 0.25);
+  const HeightMarginResult m8 = ComputeMargins(p, 8000, o);
+  EXPECT_NEAR(m8.gm_db, 19.1, 0.5);
+  EXPECT_NEAR(m8.pm_deg, 65.4, 2.0);
+}
+
+TEST(Margins, SlowTrimDriftAtTenKilometresIsNotInstability) {
+  // SPEC: the fin drifts by several degrees over 3 s at 10 km; a test that
+  // reads that as divergence reports a false margin near 1 dB.
+  const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
+  const HeightMarginResult m = ComputeMargins(p, 10000, MarginOptions{});
+  ASSERT_TRUE(m.nominal_stable);
+  const double drift_deg = (m.nominal.delta.back() - m.nominal.delta[100]) * 57.29577951308232;
+  EXPECT_LT(drift_deg, -1.0);  // the drift is there ...
+  EXPECT_NEAR(m.gm_db, m.linear.margins.gm_db, 1.0);  // ... and not read as instability
+  EXPECT_NEAR(m.pm_deg, m.linear.margins.pm_deg, 2.0);
+}
+
+TEST(Margins, BaselinePassesAtSixEightTenKilometres) {
+  const auto p = LoadBaselinePolicy(kTable);
+  for (double h : {6000.0, 8000.0, 10000.0}) {
+    const HeightMarginResult m = ComputeMargins(*p, h, MarginOptions{});
+    EXPECT_TRUE(m.gm_pass) << h << ": " << m.gm_db;
+    EXPECT_TRUE(m.pm_pass) << h << ": " << m.pm_deg;
+    EXPECT_GT(m.gm_db, 6.0);
+    EXPECT_GT(m.pm_deg, 45.0);
+    // The two methods agree (SPEC: within 0.1 dB and 0.3 deg for its design).
+    EXPECT_NEAR(m.gm_db, m.linear.margins.gm_db, 0.3) << h;
+    EXPECT_NEAR(m.pm_deg, m.linear.margins.pm_deg, 0.5) << h;
+  }
+}
+
+TEST(Margins, UnstableGainsHaveNoMargin) {
+  // K_g of the wrong sign: unstable as it stands.
+  const ConstantGainPolicy p({1.2, 0.01, 5, 0.25});
+  const HeightMarginResult m = ComputeMargins(p, 8000, MarginOptions{});
+  EXPECT_FALSE(m.nominal_stable);
+  EXPECT_FALSE(m.gm_pass);
+  EXPECT_FALSE(m.pm_pass);
+}
+
+TEST(Margins, StopsWhenAsked) {
+  const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
+  std::atomic<bool> stop{true};
+  int trials = 0;
+  ComputeMargins(p, 8000, MarginOptions{}, &stop, [&] { ++trials; });
+  EXPECT_LE(trials, 1);  // only the nominal run
+}
+
+}  // namespace
+}  // namespace aeropilot::eval
