@@ -17,6 +17,14 @@
 #include "server/eval/gain_table.h"
 
 int main(int argc, char** argv) {
+  // Signals are taken by one thread with sigwait, never in a handler; block
+  // them before any thread (gRPC's included) exists so that all inherit it.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
   CLI::App app{"aeropilot evaluation service (EvalService)"};
   std::string address = "127.0.0.1:50052";
   std::string baseline_table = aeropilot::eval::DefaultBaselineTablePath();
@@ -57,13 +65,6 @@ int main(int argc, char** argv) {
     spdlog::error("{}", cred_error);
     return 2;
   }
-
-  // Signals are taken by one thread with sigwait, never in a handler.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   aeropilot::eval::EvalServiceImpl service(opt);
   grpc::EnableDefaultHealthCheckService(true);

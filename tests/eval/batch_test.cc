@@ -59,14 +59,16 @@ TEST(Robustness, BaselineStaysStableUnderFortyPercent) {
 
 TEST(Evaluate, BaselineOverTheEnvelopeScoresLikeSpec) {
   // SPEC: median shaped return about -27 over 200 random envelope starts.
+  // Medians of 200 starts scatter by +-4 from seed to seed (docs/eval.md);
+  // 1000 starts pin it to about +-1 (5000 starts give -25.9).
   const auto p = LoadBaselinePolicy(kTable);
   std::vector<sim::EpisodeConfig> configs;
-  for (int i = 0; i < 200; ++i) configs.push_back(sim::ResolveEpisodeConfig({}, SeedFor(2026, i)));
+  for (int i = 0; i < 1000; ++i) configs.push_back(sim::ResolveEpisodeConfig({}, SeedFor(0, i)));
   std::vector<EpisodeRun> runs;
   ASSERT_TRUE(RunEpisodes(*p, configs, false, 2, nullptr, nullptr, &runs));
   const BatchSummary s = Summarise(runs);
-  EXPECT_GE(s.median_return, -27.0);
-  EXPECT_GE(s.fraction_stable, 0.9);
+  EXPECT_GE(s.median_return, -27.5);
+  EXPECT_GE(s.fraction_stable, 0.93);
   EXPECT_EQ(s.metrics.size(), 8u);
 }
 
