@@ -24,8 +24,12 @@ class _UnaryTransport:
             return self._stub.Reset(request, timeout=self._timeout)
 
     def step(self, request):
-        with rpc_errors(self._target):
+        # The hot path: a plain try costs less than the rpc_errors context manager.
+        try:
             return self._stub.Step(request, timeout=self._timeout)
+        except grpc.RpcError:
+            with rpc_errors(self._target):
+                raise
 
     def close(self, request):
         with rpc_errors(self._target):
@@ -111,6 +115,7 @@ class AirframeEnv:
         self._episode_id = 0
         self._episode_seed = None
         self._np_random = None
+        self._step_request = env_pb2.StepRequest(steps=[env_pb2.StepRequest.Item()])
         self._closed = False
 
     # -- Gymnasium API -----------------------------------------------------------
@@ -143,9 +148,11 @@ class AirframeEnv:
         self._require_open()
         if not self._episode_id:
             raise RuntimeError("AirframeEnv.step() called before reset()")
-        item = env_pb2.StepRequest.Item(episode_id=self._episode_id,
-                                        action=np.asarray(action, dtype=np.float64).ravel().tolist())
-        result = self._transport.step(env_pb2.StepRequest(steps=[item])).results[0]
+        # One request message per env, refilled in place (cheaper than building one).
+        request = self._step_request
+        request.steps[0].episode_id = self._episode_id
+        request.steps[0].action[:] = np.asarray(action, dtype=np.float64).ravel().tolist()
+        result = self._transport.step(request).results[0]
         return (results.observation(result), result.reward, result.terminated,
                 result.truncated, self._info(result))
 

@@ -1,0 +1,18 @@
+# The Python client's pytest suite, one ctest entry per *_test.py file. Each
+# file's run starts its own aeropilot-env-server from this build on a free
+# loopback port. Debian's interpreter is used on purpose: it sees
+# python3-grpcio, python3-protobuf and numpy (a pyenv python3 on PATH does not).
+set(AEROPILOT_PYTHON /usr/bin/python3 CACHE FILEPATH
+    "Python interpreter with grpcio, protobuf, numpy and pytest")
+file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
+foreach(test_file ${python_tests})
+  get_filename_component(name ${test_file} NAME_WE)
+  add_test(NAME python_${name}
+           COMMAND ${AEROPILOT_PYTHON} -m pytest -q -p no:cacheprovider ${test_file}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(python_${name} PROPERTIES
+    TIMEOUT 300
+    ENVIRONMENT "AEROPILOT_BIN_DIR=${CMAKE_BINARY_DIR}/bin;AEROPILOT_REFERENCE_DIR=${AEROPILOT_REFERENCE_DIR}"
+    # A skipped pytest run (no server binary) must not pass silently in ctest.
+    FAIL_REGULAR_EXPRESSION "[0-9]+ skipped")
+endforeach()
