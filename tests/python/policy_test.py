@@ -1,0 +1,146 @@
+"""aeropilot.Policy: the numpy forward pass of docs/checkpoint-format.md, its
+rejection of malformed checkpoints, and agreement with the C++ Policy
+(aeropilot-policy-eval flying the same checkpoint through the same server)."""
+import json
+import math
+import struct
+import subprocess
+
+import numpy as np
+import pytest
+
+import aeropilot
+from aeropilot import checkpoint
+
+from conftest import BIN_DIR
+
+POLICY_EVAL = BIN_DIR / "aeropilot-policy-eval"
+# Sign-aware linear map of the default recipe (docs/checkpoint-format.md).
+GAINS_MAP = [{"name": "K_DC", "low": 0.0, "high": 3.0, "scale": "linear"},
+             {"name": "K_A", "low": 0.0, "high": 0.05, "scale": "linear"},
+             {"name": "K_I", "low": 0.0, "high": 100.0, "scale": "linear"},
+             {"name": "K_g", "low": -2.0, "high": 0.0, "scale": "linear"}]
+PAPER_SCALE = [math.radians(20.0), 4.0, 14000.0]
+NOMINAL = np.array([1.2, 0.01, 5.0, -0.25])
+
+
+def policy_bytes(layers, weights, biases, action_map=GAINS_MAP, offset=None, scale=PAPER_SCALE,
+                 action_mode="gains", kind="aeropilot.policy"):
+    tensors = {}
+    for l, (w, b) in enumerate(zip(weights, biases)):
+        tensors[f"actor/w{l}"] = np.asarray(w, dtype=np.float32)
+        tensors[f"actor/b{l}"] = np.asarray(b, dtype=np.float32)
+    metadata = {"kind": kind, "policy": {
+        "layers": layers, "hidden_activation": "relu", "output_activation": "tanh",
+        "normalisation": {"offset": offset or [0.0] * layers[0], "scale": scale},
+        "action_map": action_map, "action_mode": action_mode, "info": {"test": True}}}
+    return checkpoint.serialize(metadata, tensors)
+
+
+def near_nominal_policy(seed=0, hidden=16):
+    """A 3-hidden-4 actor whose gains vary a little with the state around NOMINAL."""
+    rng = np.random.default_rng(seed)
+    low = np.array([d["low"] for d in GAINS_MAP])
+    high = np.array([d["high"] for d in GAINS_MAP])
+    u0 = 2.0 * (NOMINAL - low) / (high - low) - 1.0
+    w0 = rng.normal(0.0, 0.5, (hidden, 3))
+    b0 = rng.normal(0.0, 0.1, hidden)
+    w1 = rng.normal(0.0, 0.01, (4, hidden))
+    return [3, hidden, 4], [w0, w1], [b0, np.arctanh(u0)]
+
+
+def test_forward_pass_matches_the_documented_formula():
+    rng = np.random.default_rng(1)
+    layers = [3, 5, 4, 4]
+    weights = [rng.normal(size=(layers[l + 1], layers[l])) for l in range(3)]
+    biases = [rng.normal(size=layers[l + 1]) for l in range(3)]
+    action_map = GAINS_MAP[:3] + [{"name": "K_g", "low": -2.0, "high": -0.1, "scale": "log"}]
+    policy = aeropilot.Policy.from_bytes(policy_bytes(layers, weights, biases, action_map))
+    assert policy.layers == layers and policy.action_mode == "gains"
+    assert policy.info == {"test": True}
+    obs = np.array([[0.1, 3.0, 10000.0], [-0.3, 2.2, 13000.0], [0.0, 4.0, 6000.0]])
+    # The formula of docs/checkpoint-format.md, written out in float64.
+    for o, a in zip(obs, policy.act(obs)):
+        x = o / np.array(PAPER_SCALE)
+        for l in range(3):
+            x = weights[l].astype(np.float32).astype(np.float64) @ x + \
+                biases[l].astype(np.float32).astype(np.float64)
+            x = np.tanh(x) if l == 2 else np.maximum(x, 0.0)
+        s = (x + 1.0) / 2.0
+        expected = [d["low"] + (d["high"] - d["low"]) * s[i] for i, d in enumerate(GAINS_MAP[:3])]
+        expected.append(-math.exp(math.log(2.0) + (math.log(0.1) - math.log(2.0)) * s[3]))
+        np.testing.assert_allclose(a, expected, rtol=1e-5)
+        np.testing.assert_allclose(policy(o), a)  # single observation, same answer
+
+
+def test_load_from_file_and_trainer_state_kind(tmp_path):
+    layers, weights, biases = near_nominal_policy()
+    path = tmp_path / "state.apck"
+    path.write_bytes(policy_bytes(layers, weights, biases, kind="aeropilot.trainer_state"))
+    policy = aeropilot.Policy.load(path)
+    np.testing.assert_allclose(policy.act([0.0, 3.0, 10000.0]), NOMINAL, rtol=0.05)
+
+
+def corrupt(data, at, value):
+    data = bytearray(data)
+    data[at:at + len(value)] = value
+    return bytes(data)
+
+
+def test_malformed_checkpoints_are_rejected_with_the_reason():
+    layers, weights, biases = near_nominal_policy()
+    good = policy_bytes(layers, weights, biases)
+    (header_len,) = struct.unpack("<Q", good[8:16])
+    header = json.loads(good[16:16 + header_len])
+    cases = {
+        "bad magic": b"NOTACKPT" + good[8:],
+        "truncated header": good[:16 + header_len // 2],
+        "runs past the end": good[:-4],
+    }
+    for reason, data in cases.items():
+        with pytest.raises(aeropilot.CheckpointError, match=reason):
+            aeropilot.Policy.from_bytes(data)
+    header["version"] = 2
+    with pytest.raises(aeropilot.CheckpointError, match="version"):
+        aeropilot.Policy.from_bytes(checkpoint.MAGIC + struct.pack("<Q", header_len)
+                                    + json.dumps(header).encode()[:header_len].ljust(header_len)
+                                    + good[16 + header_len:])
+    with pytest.raises(aeropilot.CheckpointError, match="actor/w1"):
+        aeropilot.Policy.from_bytes(policy_bytes([3, 16, 4], weights[:1] + [weights[1][:3]], biases))
+    with pytest.raises(aeropilot.CheckpointError, match="action_map"):
+        aeropilot.Policy.from_bytes(policy_bytes(layers, weights, biases, GAINS_MAP[:3]))
+    with pytest.raises(aeropilot.CheckpointError, match="kind"):
+        aeropilot.Policy.from_bytes(policy_bytes(layers, weights, biases, kind="something"))
+    policy = aeropilot.Policy.from_bytes(good)
+    with pytest.raises(ValueError, match="observation"):
+        policy.act([1.0, 2.0])
+
+
+def test_python_policy_flies_like_the_cpp_policy(target, tmp_path):
+    if not POLICY_EVAL.exists():
+        pytest.skip(f"{POLICY_EVAL} not built")
+    layers, weights, biases = near_nominal_policy(seed=3)
+    path = tmp_path / "actor.apck"
+    path.write_bytes(policy_bytes(layers, weights, biases))
+    report_path = tmp_path / "eval.json"
+    done = subprocess.run([str(POLICY_EVAL), "--target", target, "--policy", str(path),
+                           "--count", "3", "--seed", "500", "--out", str(report_path)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(report_path.read_text())
+    policy = aeropilot.Policy.load(path)
+    with aeropilot.AirframeEnv(target) as env:
+        for episode in report["episodes"]:
+            assert episode["stable"] and episode["steps"] == 200
+            obs, _ = env.reset(seed=episode["seed"])
+            total, gain_sum, truncated = 0.0, np.zeros(4), False
+            while not truncated:
+                action = policy.act(obs)
+                gain_sum += action
+                obs, reward, terminated, truncated, _ = env.step(action)
+                assert not terminated
+                total += reward
+            np.testing.assert_allclose(gain_sum / 200, episode["mean_gains"], rtol=1e-5)
+            assert total == pytest.approx(episode["return"], rel=1e-4)
+            # The state-dependent gains really vary (not a constant in disguise).
+            assert not np.allclose(policy.act(obs), episode["mean_gains"], rtol=1e-6)
