@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <sstream>
 #include <thread>
 
 #include "server/eval/request_convert.h"
@@ -67,11 +68,14 @@ grpc::Status Supervise(grpc::ServerContext* ctx, grpc::ServerWriter<Response>* w
 }
 
 std::string CheckRange(const std::string& field, double v, double lo, double hi) {
-  if (!std::isfinite(v) || v < lo || v > hi) {
-    return field + ": " + std::to_string(v) + " is outside [" + std::to_string(lo) + ", " +
-           std::to_string(hi) + "]";
+  std::ostringstream s;
+  s.precision(10);
+  if (!std::isfinite(v)) {
+    s << field << ": must be finite, got " << v;
+  } else if (v < lo || v > hi) {
+    s << field << ": " << v << " is outside [" << lo << ", " << hi << "]";
   }
-  return {};
+  return s.str();
 }
 
 }  // namespace

@@ -139,6 +139,13 @@ TEST_F(EvalServiceTest, BadInputNamesTheField) {
       {[](auto* r) { r->clear_policy(); }, "policy: set one of"},
       {[](auto* r) { *r->mutable_policy() = Gains(1, NAN, 1, -1); },
        "policy.constant_gains.k_a: must be finite"},
+      {[](auto* r) {
+         auto* t = r->mutable_policy()->mutable_gain_table();
+         t->add_abs_alpha_deg(0);
+         t->add_mach(3);
+         t->add_h_m(6000);
+       },
+       "policy.gain_table.gains: has 0 entries, the grid needs 1"},
       {[](auto* r) { r->mutable_policy()->set_checkpoint("not a checkpoint"); },
        "policy.checkpoint: "},
       {[](auto* r) { r->mutable_policy()->set_checkpoint_path("/etc/passwd"); },
@@ -194,7 +201,7 @@ TEST_F(EvalServiceTest, BadInputNamesTheField) {
   v1::MarginsResponse mresp;
   st = Margins(mr, &mresp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_EQ(st.error_message().rfind("heights_m[0]:", 0), 0u) << st.error_message();
+  EXPECT_EQ(st.error_message(), "heights_m[0]: -5 is outside [6000, 14000]");
   mr.clear_heights_m();
   mr.set_substeps(0);
   st = Margins(mr, &mresp);
