@@ -33,6 +33,7 @@ constexpr FlagDef kFlags[] = {
     {"--batch-size", "agent.batch_size", "Mini-batch size (paper: 64)"},
     {"--replay-capacity", "agent.replay_capacity", "Experience buffer size (paper: 5e5)"},
     {"--updates-per-step", "agent.updates_per_step", "Gradient updates per env step (paper: 1)"},
+    {"--action-repeat", "agent.action_repeat", "Control steps each decision is held (paper: 1)"},
     {"--twin-critics", "agent.twin_critics", "TD3 twin critics true|false"},
     {"--target-noise", "agent.target_noise", "TD3 target smoothing noise std (0: off)"},
     {"--actor-delay", "agent.actor_delay", "TD3 delayed actor updates (1: every update)"},

@@ -5,7 +5,10 @@
 //   aeropilot-policy-eval --target HOST:PORT --policy DIR/best_actor.apck --out eval.json
 //   aeropilot-policy-eval --target HOST:PORT --gains 1.096,0.0092,8.84,-0.256
 // Start i uses seed --seed + i (the project's evaluation set is 1000000..,
-// docs/baselines.md), kept apart from training seeds.
+// docs/baselines.md), kept apart from training seeds. As in training, a step
+// reward is floored at -penalty, and a diverged episode (|alpha| beyond the
+// limit or a non-finite state) ends with -penalty per remaining step;
+// "stable" means neither happened.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -48,7 +51,8 @@ int main(int argc, char** argv) {
   app.add_option("--reward", reward, "shaped | unshaped")->check(CLI::IsMember({"shaped", "unshaped"}));
   app.add_option("--substeps", substeps, "RK4 substeps")->check(CLI::Range(1, 1000));
   app.add_option("--divergence-alpha-deg", alpha_max_deg, "Divergence: |alpha| beyond this");
-  app.add_option("--divergence-penalty", penalty, "Divergence: reward floor and per-remaining-step penalty");
+  app.add_option("--divergence-penalty", penalty,
+                 "Per-step reward floor and per-remaining-step penalty of a diverged episode");
   app.add_option("--out", out_path, "JSON report (default: stdout)");
   CLI11_PARSE(app, argc, argv);
 
@@ -94,7 +98,7 @@ int main(int argc, char** argv) {
     uint64_t id;
     std::vector<double> obs;
     double ret = 0, final_az = 0, az_cmd = 0;
-    bool live = true, diverged = false, finite = true;
+    bool live = true, diverged = false, clipped = false, finite = true;
     int steps = 0;
     std::array<double, 4> gain_sum{};
     double alpha0_deg, mach0, h0_m;
@@ -146,12 +150,15 @@ int main(int argc, char** argv) {
       ++e.steps;
       double rew = r.reward();
       const bool finite = std::isfinite(rew) && std::isfinite(r.state().alpha()) && !r.terminated();
-      const bool diverged = !finite || std::abs(r.state().alpha()) > alpha_max || rew < -penalty;
       if (!finite) e.finite = false;
-      if (diverged) {
+      if (finite && rew < -penalty) {
+        e.clipped = true;
+        rew = -penalty;
+      }
+      if (!finite || std::abs(r.state().alpha()) > alpha_max) {
         e.diverged = true;
         e.live = false;
-        e.ret += (std::isfinite(rew) ? std::max(rew, -penalty) : -penalty) - penalty * (max_steps - e.steps);
+        e.ret += (finite ? rew : -penalty) - penalty * (max_steps - e.steps);
         continue;
       }
       e.ret += rew;
@@ -165,15 +172,16 @@ int main(int argc, char** argv) {
   int stable = 0, tracking = 0;
   j["episodes"] = nlohmann::json::array();
   for (const Ep& e : eps) {
+    const bool ok = !e.diverged && !e.clipped;
     const bool tracks = !e.diverged && std::abs(e.final_az - e.az_cmd) < 0.2 * std::abs(e.az_cmd);
     returns.push_back(e.ret);
-    stable += e.diverged ? 0 : 1;
+    stable += ok ? 1 : 0;
     tracking += tracks ? 1 : 0;
     (e.mach0 < 2.5 && e.h0_m > 11500 ? corner : rest).push_back(e.ret);
     std::vector<double> mean_gains;
     for (double g : e.gain_sum) mean_gains.push_back(g / std::max(1, e.steps));
     j["episodes"].push_back({{"seed", e.seed}, {"alpha0_deg", e.alpha0_deg}, {"mach0", e.mach0},
-                             {"h0_m", e.h0_m}, {"return", e.ret}, {"stable", !e.diverged},
+                             {"h0_m", e.h0_m}, {"return", e.ret}, {"stable", ok}, {"diverged", e.diverged},
                              {"tracking", tracks}, {"steps", e.steps}, {"mean_gains", mean_gains}});
   }
   j["source"] = policy ? nlohmann::json{{"policy", policy_path}, {"info", policy->info()}}

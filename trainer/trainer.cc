@@ -56,6 +56,10 @@ struct Slot {
   double alpha0_deg = 0, mach0 = 0, h0_m = 0;
   std::vector<double> obs;
   std::vector<float> obs_n, critic, u;
+  // Action repeat: the decision's inputs and the discounted reward since it.
+  std::vector<float> decision_obs, decision_critic;
+  double decision_reward = 0.0, decision_discount = 1.0;
+  int since_decision = 0;
   std::vector<double> action_sum;
   double ret = 0.0;
   int steps = 0;
@@ -102,6 +106,8 @@ class Run {
   static ddpg::AgentOptions AgentOptionsWithWarmStart(const ddpg::TrainerConfig& c,
                                                       const nn::ActionMap& map) {
     ddpg::AgentOptions a = c.agent;
+    // One transition spans action_repeat control steps.
+    a.gamma = std::pow(c.agent.gamma, c.action_repeat);
     if (!c.initial_gains.empty()) {
       a.initial_u.clear();
       for (int i = 0; i < map.size(); ++i) a.initial_u.push_back(map.Unmap(i, c.initial_gains[i]));
@@ -123,7 +129,7 @@ class Run {
   }
 
   void ConnectAll();
-  bool Reconnect(Worker& w);
+  bool Reconnect(Worker& w, std::chrono::milliseconds timeout);
   void WorkerDown(Worker& w);
   bool ResetSlots(Worker& w);
   void StartEpisode(Slot& s, const v1::EpisodeResult& r);
@@ -175,14 +181,14 @@ void Run::ConnectAll() {
   }
   int up = 0;
   for (auto& w : workers_) {
-    if (Reconnect(w)) ++up;
+    if (Reconnect(w, std::chrono::milliseconds(3000))) ++up;
     else spdlog::warn("{}: {}", w.session->target(), w.session->last_error());
   }
   if (up == 0) throw std::runtime_error("no env server reachable (" + workers_[0].session->last_error() + ")");
 }
 
-bool Run::Reconnect(Worker& w) {
-  if (!w.session->Open(std::chrono::milliseconds(workers_.size() > 1 ? 300 : 3000))) {
+bool Run::Reconnect(Worker& w, std::chrono::milliseconds timeout) {
+  if (!w.session->Open(timeout)) {
     w.up = false;
     w.retry_at = Clock::now() + std::chrono::milliseconds(static_cast<int>(w.backoff_s * 1000));
     w.backoff_s = std::min(2.0 * w.backoff_s, 10.0);
@@ -270,6 +276,7 @@ void Run::StartEpisode(Slot& s, const v1::EpisodeResult& r) {
   ++in_flight_;
   s.ret = 0.0;
   s.steps = 0;
+  s.since_decision = 0;
   s.start_s = Now();
   s.alpha0_deg = r.options().alpha0_deg();
   s.mach0 = r.options().mach0();
@@ -319,12 +326,11 @@ void Run::Finish(Slot& s, bool diverged) {
                    {"episode", completed_}, {"return", s.ret}, {"which", "best"}})
         .Save((fs::path(o_.out_dir) / "best_actor.apck").string());
   }
-  if (completed_ % c_.checkpoint_every == 0) {
+  if (completed_ % c_.snapshot_every == 0)
     CurrentPolicy({{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
                    {"episode", completed_}, {"which", "snapshot"}})
         .Save((fs::path(o_.out_dir) / "actors" / ("actor_" + std::to_string(completed_) + ".apck")).string());
-    SaveState();
-  }
+  if (completed_ % c_.checkpoint_every == 0) SaveState();
   Reserve(s);
 }
 
@@ -510,7 +516,9 @@ TrainResult Run::Execute() {
     bool any_up = false;
     for (auto& w : workers_) {
       if (!w.up && Clock::now() >= w.retry_at) {
-        if (Reconnect(w)) spdlog::info("reconnected to {}", w.session->target());
+        // Short attempts: the other workers keep training meanwhile.
+        if (Reconnect(w, std::chrono::milliseconds(250)))
+          spdlog::info("reconnected to {}", w.session->target());
       }
       if (w.up) {
         const auto t0 = Clock::now();
@@ -552,6 +560,11 @@ TrainResult Run::Execute() {
     const std::vector<double> sigma = CurrentSigma();
     for (size_t j = 0; j < live.size(); ++j) {
       Slot& s = *live[j];
+      if (s.since_decision > 0) continue;  // holding the last decision (action repeat)
+      s.decision_obs = s.obs_n;
+      s.decision_critic = s.critic;
+      s.decision_reward = 0.0;
+      s.decision_discount = 1.0;
       s.noise.set_sigma(sigma);
       const std::vector<double>& x = s.noise.Sample();
       for (int i = 0; i < A; ++i)
@@ -601,7 +614,6 @@ TrainResult Run::Execute() {
       for (auto& s : w.slots) {
         if (!s.live) continue;
         const v1::EpisodeResult& r = resp.step().results(k++);
-        const std::vector<float> prev_obs = s.obs_n, prev_critic = s.critic;
         Observe(s, r);
         ++s.steps;
         ++env_steps_;
@@ -610,21 +622,26 @@ TrainResult Run::Execute() {
         bool diverged = r.terminated() || !std::isfinite(reward) || !std::isfinite(alpha) ||
                         std::abs(alpha) > c_.divergence_alpha_deg * std::numbers::pi / 180.0;
         for (double v : s.obs) diverged = diverged || !std::isfinite(v);
-        // A step worse than the per-step penalty is a diverging response too:
-        // without this one blown-up step (fin rates of 1e4 rad/s) would outweigh
-        // thousands of ordinary ones in the critic's targets.
+        // No step counts worse than the divergence penalty: without the clip a
+        // blown-up step (fin rates of 1e4 rad/s) outweighs thousands of
+        // ordinary ones in the critic's targets. Stable gains never reach it.
         const double floor = -c_.divergence_penalty_per_step;
-        if (c_.divergence_penalty_per_step > 0 && reward < floor) diverged = true;
+        if (c_.divergence_penalty_per_step > 0 && std::isfinite(reward)) reward = std::max(reward, floor);
         const bool truncated = !diverged && (r.truncated() || s.steps >= c_.env.max_steps);
         if (diverged) {
           const int remaining = std::max(0, c_.env.max_steps - s.steps);
-          reward = (std::isfinite(reward) ? std::max(reward, floor) : floor) + floor * remaining;
+          reward = (std::isfinite(reward) ? reward : floor) + floor * remaining;
         }
         s.ret += reward;
-        const bool done = diverged || (truncated && !c_.bootstrap_on_truncation);
-        replay_.Add(prev_obs.data(), prev_critic.data(), s.u.data(), static_cast<float>(reward),
-                    s.obs_n.data(), s.critic.data(), done);
+        s.decision_reward += s.decision_discount * reward;
+        s.decision_discount *= c_.agent.gamma;
         ++added;
+        const bool done = diverged || (truncated && !c_.bootstrap_on_truncation);
+        if (++s.since_decision >= c_.action_repeat || diverged || truncated) {
+          replay_.Add(s.decision_obs.data(), s.decision_critic.data(), s.u.data(),
+                      static_cast<float>(s.decision_reward), s.obs_n.data(), s.critic.data(), done);
+          s.since_decision = 0;
+        }
         if (diverged || truncated) Finish(s, diverged);
       }
     }

@@ -43,13 +43,14 @@ noise:                          # Ornstein-Uhlenbeck, MATLAB semantics, on the n
   sigma_decay: 1.0e-6
   sigma_min: 0.0
   dt: 0.01
-divergence:                     # not in the paper: |alpha| > 60 deg, a non-finite state or a
-                                # step reward below -penalty_per_step (clipped to it)
+divergence:                     # not in the paper: |alpha| > 60 deg or a non-finite state ends
+                                # the episode; every step reward is floored at -penalty_per_step
   alpha_max_deg: 60             # ends the episode with -10 per remaining step
   penalty_per_step: 10
   bootstrap_on_truncation: true # the 200-step limit is a time limit, not a terminal state
 checkpoint:
-  every_episodes: 100
+  every_episodes: 200           # whole state (state.apck) for --resume
+  snapshot_every_episodes: 50   # actor snapshots actors/actor_<n>.apck
   save_replay: true
 run:
   average_window: 30

@@ -37,6 +37,12 @@ class Section {
     YAML::Node v = Child(key);
     if (!v || v.IsNull()) return;
     try {
+      if constexpr (std::is_same_v<T, std::vector<double>>) {
+        if (v.IsScalar()) {  // one value where a list is allowed: a list of one
+          *out = {v.as<double>()};
+          return;
+        }
+      }
       *out = v.as<T>();
     } catch (const YAML::Exception&) {
       throw ConfigError(Where(key) + ": cannot read '" + Dump(v) + "' as the expected type");
@@ -157,6 +163,7 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
       ag.Read("batch_size", &c.batch_size, 1, 65536);
       ag.Read("replay_capacity", &c.replay_capacity, int64_t{1}, int64_t{100000000});
       ag.Read("updates_per_step", &c.updates_per_step, 0.0, 64.0);
+      ag.Read("action_repeat", &c.action_repeat, 1, 1000);
       ag.Read("warmup_steps", &c.warmup_steps, int64_t{0}, int64_t{1} << 40);
       ag.Read("critic_warmup_updates", &c.critic_warmup_updates, int64_t{0}, int64_t{1} << 40);
       ag.Read("twin_critics", &c.agent.twin_critics);
@@ -186,6 +193,7 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
     {
       Section ck(top.Child("checkpoint"), "checkpoint");
       ck.Read("every_episodes", &c.checkpoint_every, 1, 10000000);
+      ck.Read("snapshot_every_episodes", &c.snapshot_every, 1, 10000000);
       ck.Read("save_replay", &c.save_replay);
     }
     {
@@ -209,6 +217,10 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
   } catch (const std::invalid_argument& e) {
     throw ConfigError(e.what());
   }
+  if (c.env.max_steps % c.action_repeat != 0)
+    throw ConfigError("agent.action_repeat: " + std::to_string(c.action_repeat) +
+                      " does not divide env.max_steps " + std::to_string(c.env.max_steps) +
+                      " (a truncated decision would bootstrap with the wrong discount)");
   c.agent.obs_size = c.ObservationSize();
   c.agent.action_size = c.ActionSize();
   c.agent.critic_obs_size = c.CriticObservationSize();
@@ -330,6 +342,7 @@ std::string ConfigToYaml(const TrainerConfig& c) {
     << YAML::Key << "batch_size" << YAML::Value << c.batch_size
     << YAML::Key << "replay_capacity" << YAML::Value << c.replay_capacity
     << YAML::Key << "updates_per_step" << YAML::Value << c.updates_per_step
+    << YAML::Key << "action_repeat" << YAML::Value << c.action_repeat
     << YAML::Key << "warmup_steps" << YAML::Value << c.warmup_steps
     << YAML::Key << "critic_warmup_updates" << YAML::Value << c.critic_warmup_updates
     << YAML::Key << "twin_critics" << YAML::Value << c.agent.twin_critics
@@ -351,6 +364,7 @@ std::string ConfigToYaml(const TrainerConfig& c) {
     << YAML::EndMap;
   e << YAML::Key << "checkpoint" << YAML::Value << YAML::BeginMap
     << YAML::Key << "every_episodes" << YAML::Value << c.checkpoint_every
+    << YAML::Key << "snapshot_every_episodes" << YAML::Value << c.snapshot_every
     << YAML::Key << "save_replay" << YAML::Value << c.save_replay << YAML::EndMap;
   e << YAML::Key << "run" << YAML::Value << YAML::BeginMap
     << YAML::Key << "average_window" << YAML::Value << c.average_window

@@ -55,7 +55,8 @@ struct TrainerConfig {
   AgentOptions agent;
   int batch_size = 64;
   int64_t replay_capacity = 500000;
-  double updates_per_step = 1.0;
+  double updates_per_step = 1.0;     // per control step
+  int action_repeat = 1;             // control steps a decision is held (1: the paper)
   int64_t warmup_steps = 0;          // env steps collected before the first update
   int64_t critic_warmup_updates = 0; // updates that train the critics only
 
@@ -66,7 +67,8 @@ struct TrainerConfig {
   double divergence_penalty_per_step = 10.0;
   bool bootstrap_on_truncation = true;
 
-  int checkpoint_every = 50;  // episodes
+  int checkpoint_every = 100;  // episodes between whole-state saves (state.apck)
+  int snapshot_every = 50;     // episodes between actor snapshots (actors/actor_<n>.apck)
   bool save_replay = true;
   int average_window = 30;
   double max_wall_s = 0.0;        // 0: no limit

@@ -17,9 +17,12 @@ void UpdateTensor(Tensor& p, Tensor& g, Tensor& m, Tensor& v, const AdamOptions&
     const double norm = std::sqrt(static_cast<double>(g.squaredNorm()));
     if (norm > o.grad_clip_norm) g *= static_cast<float>(o.grad_clip_norm / norm);
   }
+  // 1 - beta in double: 1.0f - 0.999f is off by 5e-5 relative, which the
+  // (double) bias correction would not cancel.
   const float b1 = static_cast<float>(o.beta1), b2 = static_cast<float>(o.beta2);
-  m = b1 * m + (1.0f - b1) * g;
-  v = b2 * v + (1.0f - b2) * g.cwiseProduct(g);
+  const float c1 = static_cast<float>(1.0 - o.beta1), c2 = static_cast<float>(1.0 - o.beta2);
+  m = b1 * m + c1 * g;
+  v = b2 * v + c2 * g.cwiseProduct(g);
   p.array() -= step_size * m.array() / (v.array().sqrt() + eps_hat);
 }
 

@@ -1,0 +1,124 @@
+// The agent learns where the answer is known: a one-step bandit whose best
+// action depends on the observation.
+#include <gtest/gtest.h>
+
+#include "trainer/ddpg/agent.h"
+
+namespace aeropilot::ddpg {
+namespace {
+
+// Reward -(u - 0.5 s)^2 for observation s in [-1, 1], episodes of one step.
+void TrainBandit(const AgentOptions& o, double* error_before, double* error_after) {
+  Agent agent(o, 3);
+  ReplayBuffer replay(20000, 1, 1, 1);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<float> obs(-1, 1), act(-1, 1);
+  auto error = [&] {
+    nn::MatrixF s(1, 21);
+    for (int j = 0; j < 21; ++j) s(0, j) = -1.0f + 0.1f * j;
+    const nn::MatrixF u = agent.Act(s);
+    return static_cast<double>((u - 0.5f * s).cwiseAbs().maxCoeff());
+  };
+  *error_before = error();
+  Batch batch;
+  for (int i = 0; i < 6000; ++i) {
+    const float s = obs(rng), a = act(rng), r = -(a - 0.5f * s) * (a - 0.5f * s);
+    replay.Add(&s, &s, &a, r, &s, &s, true);
+    if (replay.size() >= 64) {
+      replay.Sample(64, rng, &batch);
+      agent.Update(batch);
+    }
+  }
+  *error_after = error();
+}
+
+TEST(Agent, DdpgLearnsAStateDependentOptimum) {
+  AgentOptions o;
+  o.obs_size = o.critic_obs_size = o.action_size = 1;
+  o.actor_hidden = o.critic_hidden = {32, 32};
+  o.gamma = 0.0;
+  o.tau = 0.01;
+  double before, after;
+  TrainBandit(o, &before, &after);
+  EXPECT_GT(before, 0.2);
+  EXPECT_LT(after, 0.1);
+}
+
+TEST(Agent, Td3OptionsLearnItToo) {
+  AgentOptions o;
+  o.obs_size = o.critic_obs_size = o.action_size = 1;
+  o.actor_hidden = o.critic_hidden = {32, 32};
+  o.gamma = 0.0;
+  o.tau = 0.01;
+  o.twin_critics = true;
+  o.target_noise = 0.1;
+  o.actor_delay = 2;
+  double before, after;
+  TrainBandit(o, &before, &after);
+  EXPECT_LT(after, 0.1);
+}
+
+TEST(Agent, WarmStartSetsTheInitialAction) {
+  AgentOptions o;
+  o.obs_size = 3;
+  o.critic_obs_size = 11;
+  o.action_size = 4;
+  o.actor_output_init_scale = 0.0;
+  o.initial_u = {0.2, -0.4, 0.6, -0.8};
+  Agent agent(o, 1);
+  const nn::MatrixF u = agent.Act(nn::MatrixF::Random(3, 5));
+  for (int j = 0; j < 5; ++j)
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(u(i, j), o.initial_u[i], 1e-6);
+}
+
+TEST(Agent, CriticWarmupLeavesTheActorAlone) {
+  AgentOptions o;
+  o.obs_size = o.critic_obs_size = o.action_size = 1;
+  Agent agent(o, 2);
+  const nn::MatrixF w0 = agent.actor().params().weights[0];
+  ReplayBuffer replay(100, 1, 1, 1);
+  for (int i = 0; i < 100; ++i) {
+    const float s = 0.01f * i, a = -s, r = s;
+    replay.Add(&s, &s, &a, r, &s, &s, false);
+  }
+  std::mt19937_64 rng(1);
+  Batch batch;
+  for (int i = 0; i < 10; ++i) {
+    replay.Sample(16, rng, &batch);
+    EXPECT_FALSE(agent.Update(batch, /*train_actor=*/false).actor_updated);
+  }
+  EXPECT_TRUE(agent.actor().params().weights[0].isApprox(w0));
+  replay.Sample(16, rng, &batch);
+  EXPECT_TRUE(agent.Update(batch, true).actor_updated);
+  EXPECT_FALSE(agent.actor().params().weights[0].isApprox(w0));
+}
+
+TEST(Agent, ArchiveRoundTripRestoresEverything) {
+  AgentOptions o;
+  o.twin_critics = true;
+  Agent a(o, 5), b(o, 6);
+  ReplayBuffer replay(100, 3, 3, 4);
+  std::mt19937_64 rng(1);
+  for (int i = 0; i < 100; ++i) {
+    const float s[3] = {0.1f * i, 0, 1}, u[4] = {0, 0.1f, 0.2f, 0.3f};
+    replay.Add(s, s, u, -1.0f, s, s, false);
+  }
+  Batch batch;
+  for (int i = 0; i < 5; ++i) {
+    replay.Sample(64, rng, &batch);
+    a.Update(batch);
+  }
+  nn::TensorArchive archive;
+  a.AddTo(&archive);
+  b.ReadFrom(nn::TensorArchive::Parse(archive.Serialize()));
+  EXPECT_EQ(b.updates(), 5);
+  // Same state: the next update produces the same networks.
+  replay.Sample(64, rng, &batch);
+  a.Update(batch);
+  b.Update(batch);
+  EXPECT_TRUE(a.actor().params().weights[1].isApprox(b.actor().params().weights[1]));
+  EXPECT_TRUE(a.critic(1).params().weights[0].isApprox(b.critic(1).params().weights[0]));
+}
+
+}  // namespace
+}  // namespace aeropilot::ddpg

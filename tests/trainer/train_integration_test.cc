@@ -1,0 +1,191 @@
+// End to end against the real env server binary: a short training run, a
+// resume, and a server that goes away mid-run.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "trainer/ddpg/config.h"
+#include "trainer/nn/policy.h"
+#include "trainer/trainer.h"
+
+namespace aeropilot::trainer {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Starts aeropilot-env-server on a free port; stops it with SIGTERM.
+class EnvServer {
+ public:
+  EnvServer() {
+    const std::string bin = std::string(AEROPILOT_BINARY_DIR) + "/bin/aeropilot-env-server";
+    int out[2];
+    if (pipe(out) != 0) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      execl(bin.c_str(), bin.c_str(), "--address", "127.0.0.1:0", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(out[1]);
+    FILE* f = fdopen(out[0], "r");
+    char line[256];
+    std::smatch m;
+    while (f != nullptr && std::fgets(line, sizeof line, f) != nullptr) {
+      const std::string s(line);
+      if (std::regex_search(s, m, std::regex("listening on (\\S+)"))) {
+        address_ = m[1];
+        break;
+      }
+    }
+    // Keep reading nothing more; the pipe stays open until the child exits.
+    file_ = f;
+  }
+  ~EnvServer() { Stop(); if (file_) fclose(file_); }
+  void Stop() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
+      pid_ = -1;
+    }
+  }
+  const std::string& address() const { return address_; }
+
+ private:
+  pid_t pid_ = -1;
+  std::string address_;
+  FILE* file_ = nullptr;
+};
+
+ddpg::TrainerConfig SmallConfig(int episodes) {
+  YAML::Node root = ddpg::LoadConfigFile(std::string(AEROPILOT_SOURCE_DIR) + "/trainer/configs/aeropilot.yaml");
+  ddpg::SetConfigValue(root, "episodes", std::to_string(episodes));
+  ddpg::SetConfigValue(root, "env.max_steps", "40");
+  ddpg::SetConfigValue(root, "agent.warmup_steps", "64");
+  ddpg::SetConfigValue(root, "agent.critic_warmup_updates", "100");
+  ddpg::SetConfigValue(root, "parallel.episodes_per_worker", "4");
+  ddpg::SetConfigValue(root, "checkpoint.every_episodes", "8");
+  ddpg::SetConfigValue(root, "checkpoint.snapshot_every_episodes", "8");
+  return ddpg::ParseConfig(root);
+}
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("aeropilot_train_test_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+int CsvRows(const fs::path& csv) {
+  std::ifstream in(csv);
+  int n = -1;  // header
+  for (std::string line; std::getline(in, line);) ++n;
+  return n;
+}
+
+nlohmann::json Summary(const fs::path& dir) {
+  return nlohmann::json::parse(std::ifstream(dir / "summary.json"));
+}
+
+TEST(TrainIntegration, TrainsEndToEndAndWritesEveryOutput) {
+  EnvServer server;
+  ASSERT_FALSE(server.address().empty()) << "aeropilot-env-server did not start";
+  const fs::path dir = FreshDir("e2e");
+  const TrainResult r = Train(SmallConfig(16), {{server.address()}, dir.string(), false, false});
+  EXPECT_EQ(r.reason, StopReason::kCompleted);
+  EXPECT_EQ(r.episodes, 16);
+  for (const char* f : {"config.yaml", "episodes.csv", "best_actor.apck", "final_actor.apck",
+                        "state.apck", "summary.json", "actors/actor_8.apck"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  EXPECT_EQ(CsvRows(dir / "episodes.csv"), 16);
+  const nlohmann::json s = Summary(dir);
+  EXPECT_EQ(s["episodes"], 16);
+  EXPECT_LE(s["env_steps"].get<int>(), 16 * 40);
+  EXPECT_EQ(s["stop_reason"], "completed");
+  EXPECT_GT(s["updates"].get<int>(), 0);
+  // The checkpoints are loadable policies with the recipe's sign-aware map.
+  const nn::Policy best = nn::Policy::Load((dir / "best_actor.apck").string());
+  const auto a = best.Act(std::vector<double>{0.0, 3.0, 10000.0});
+  EXPECT_GT(a[0], 0.0);
+  EXPECT_LT(a[3], 0.0);
+  // The effective config parses back.
+  EXPECT_EQ(ddpg::ParseConfig(ddpg::LoadConfigFile((dir / "config.yaml").string())).episodes, 16);
+  fs::remove_all(dir);
+}
+
+TEST(TrainIntegration, SameSeedSameLayoutSameResult) {
+  EnvServer server;
+  ASSERT_FALSE(server.address().empty());
+  const fs::path a = FreshDir("det_a"), b = FreshDir("det_b");
+  Train(SmallConfig(8), {{server.address()}, a.string(), false, false});
+  Train(SmallConfig(8), {{server.address()}, b.string(), false, false});
+  const nn::Policy pa = nn::Policy::Load((a / "final_actor.apck").string());
+  const nn::Policy pb = nn::Policy::Load((b / "final_actor.apck").string());
+  EXPECT_TRUE(pa.actor().params().weights[1].isApprox(pb.actor().params().weights[1], 0.0f));
+  EXPECT_EQ(Summary(a)["best_return"], Summary(b)["best_return"]);
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+TEST(TrainIntegration, ResumeContinuesFromTheSavedState) {
+  EnvServer server;
+  ASSERT_FALSE(server.address().empty());
+  const fs::path dir = FreshDir("resume");
+  Train(SmallConfig(8), {{server.address()}, dir.string(), false, false});
+  const nlohmann::json first = Summary(dir);
+  const nn::TensorArchive saved = nn::TensorArchive::Load((dir / "state.apck").string());
+  EXPECT_EQ(saved.metadata()["state"]["completed"], 8);
+  const int updates_before = first["updates"].get<int>();
+  const TrainResult r = Train(SmallConfig(16), {{server.address()}, dir.string(), true, false});
+  EXPECT_EQ(r.episodes, 16);
+  EXPECT_EQ(CsvRows(dir / "episodes.csv"), 16);
+  const nlohmann::json second = Summary(dir);
+  // Counters continue rather than restart, and the replay came back.
+  EXPECT_GT(second["updates"].get<int>(), updates_before);
+  EXPECT_GE(second["env_steps"].get<int>(), first["env_steps"].get<int>());
+  const nn::TensorArchive after = nn::TensorArchive::Load((dir / "state.apck").string());
+  EXPECT_GT(after.Shape("replay/reward")[0], saved.Shape("replay/reward")[0]);
+  fs::remove_all(dir);
+}
+
+TEST(TrainIntegration, StopsWithACheckpointWhenTheServerIsGone) {
+  auto server = std::make_unique<EnvServer>();
+  ASSERT_FALSE(server->address().empty());
+  const fs::path dir = FreshDir("loss");
+  ddpg::TrainerConfig c = SmallConfig(100000);
+  c.server_loss_timeout_s = 1.0;
+  std::thread killer([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    server->Stop();
+  });
+  const TrainResult r = Train(c, {{server->address()}, dir.string(), false, false});
+  killer.join();
+  EXPECT_EQ(r.reason, StopReason::kServerLost);
+  EXPECT_NE(r.message.find("no env server answered"), std::string::npos);
+  EXPECT_NO_THROW(nn::Policy::Load((dir / "final_actor.apck").string()));
+  EXPECT_EQ(Summary(dir)["stop_reason"], "server_lost");
+  fs::remove_all(dir);
+}
+
+TEST(TrainIntegration, NoServerIsAClearError) {
+  const fs::path dir = FreshDir("none");
+  try {
+    Train(SmallConfig(4), {{"127.0.0.1:1"}, dir.string(), false, false});
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no env server reachable"), std::string::npos);
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace aeropilot::trainer
