@@ -17,3 +17,6 @@ function(aeropilot_fuzzer name)
 endfunction()
 
 aeropilot_fuzzer(episode_fuzzer SOURCES episode_fuzzer.cc LIBS aeropilot_sim)
+if(TARGET aeropilot_env)
+  aeropilot_fuzzer(env_request_fuzzer SOURCES env_request_fuzzer.cc LIBS aeropilot_env)
+endif()

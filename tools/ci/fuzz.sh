@@ -26,15 +26,20 @@ cmake -S . -B "$build_dir" \
   -DCMAKE_CXX_COMPILER="${CLANGXX:-clang++}" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_CXX_FLAGS="$flags" -DAEROPILOT_MARCH= \
   -DAEROPILOT_BUILD_FUZZ=ON -DAEROPILOT_BUILD_TESTS=OFF -DAEROPILOT_BUILD_BENCH=OFF >/dev/null
+defined="$(cmake --build "$build_dir" --target help)"
 available=()
 for t in "${targets[@]}"; do
   # A target whose sources are not in this checkout yet is skipped, loudly.
-  if cmake --build "$build_dir" --target help | grep -q "^\.\.\. $t\$"; then
+  if grep -qx "\.\.\. $t" <<<"$defined"; then
     available+=("$t")
   else
     echo "fuzz.sh: target $t is not defined; skipped" >&2
   fi
 done
+if [[ ${#available[@]} -eq 0 ]]; then
+  echo "fuzz.sh: no fuzz target to run" >&2
+  exit 1
+fi
 cmake --build "$build_dir" -j"$jobs" --target "${available[@]}"
 
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
