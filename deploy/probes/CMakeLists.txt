@@ -1,5 +1,6 @@
 # Small gRPC clients for deployments: a grpc.health.v1 probe (the image's
-# HEALTHCHECK) and a per-replica EnvService.Stats reader (deploy/test.sh).
+# HEALTHCHECK), a per-replica EnvService.Stats reader and a one-call
+# EvalService check (deploy/test.sh).
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(health_proto ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto)
 set(health_base ${gen_dir}/grpc/health/v1/health)
@@ -31,3 +32,7 @@ add_executable(aeropilot-env-stats env_stats_main.cc)
 target_link_libraries(aeropilot-env-stats PRIVATE aeropilot_deploy_probes aeropilot_proto
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
 
+
+add_executable(aeropilot-evaluate evaluate_main.cc)
+target_link_libraries(aeropilot-evaluate PRIVATE aeropilot_proto CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
