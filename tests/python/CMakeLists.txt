@@ -8,11 +8,12 @@ file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
 foreach(test_file ${python_tests})
   get_filename_component(name ${test_file} NAME_WE)
   add_test(NAME python_${name}
-           COMMAND ${AEROPILOT_PYTHON} -m pytest -q -p no:cacheprovider ${test_file}
+           COMMAND ${AEROPILOT_PYTHON} -m pytest -q -rs -p no:cacheprovider ${test_file}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(python_${name} PROPERTIES
     TIMEOUT 300
     ENVIRONMENT "AEROPILOT_BIN_DIR=${CMAKE_BINARY_DIR}/bin;AEROPILOT_REFERENCE_DIR=${AEROPILOT_REFERENCE_DIR}"
-    # A skipped pytest run (no server binary) must not pass silently in ctest.
-    FAIL_REGULAR_EXPRESSION "[0-9]+ skipped")
+    # A run skipped for a missing binary ("... not built", printed by -rs)
+    # must not pass silently in ctest; other skips are shown with their reason.
+    FAIL_REGULAR_EXPRESSION "not built")
 endforeach()

@@ -23,6 +23,7 @@ except ImportError as _missing:  # pragma: no cover - depends on the build
     ) from _missing
 
 from aeropilot.errors import EnvError, InvalidArgumentError
+from aeropilot.channel import ClientSecurity
 from aeropilot.spaces import Box
 from aeropilot.spec import EnvSpec, get_spec
 from aeropilot.env import AirframeEnv
@@ -34,6 +35,7 @@ __all__ = [
     "AirframeEnv",
     "Box",
     "CheckpointError",
+    "ClientSecurity",
     "EnvError",
     "EnvSpec",
     "InvalidArgumentError",

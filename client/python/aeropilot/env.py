@@ -88,7 +88,8 @@ class AirframeEnv:
 
     ``transport`` is "unary" (Reset/Step RPCs, the default: fastest for one
     episode, see docs/benchmarks.md) or "session" (a private Session stream).
-    ``timeout`` [s] bounds each RPC. Server errors raise ``EnvError``
+    ``timeout`` [s] bounds each RPC; ``security`` (an aeropilot.ClientSecurity)
+    sets TLS / mTLS and the bearer token. Server errors raise ``EnvError``
     (``InvalidArgumentError``, also a ValueError, for bad input) with the
     server's message; the env stays usable. Use as a context manager or call
     ``close()``.
@@ -98,12 +99,12 @@ class AirframeEnv:
     render_mode = None
 
     def __init__(self, target="localhost:50051", *, transport="unary", timeout=30.0,
-                 **defaults):
+                 security=None, **defaults):
         if transport not in _TRANSPORTS:
             raise ValueError(f"transport: expected one of {sorted(_TRANSPORTS)}, got {transport!r}")
         self._defaults = opts.check_options(defaults, "defaults")
         self.target = target
-        self._channel = open_channel(target)
+        self._channel = open_channel(target, security)
         try:
             stub = env_stub(self._channel)
             self.server_spec = fetch_spec(stub, target, timeout)

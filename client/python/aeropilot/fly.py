@@ -10,6 +10,7 @@ import sys
 
 import numpy as np
 
+from aeropilot.channel import ClientSecurity
 from aeropilot.env import AirframeEnv
 from aeropilot.errors import EnvError
 
@@ -37,6 +38,14 @@ def parse_args(argv):
     p.add_argument("--command-mps2", type=float, help="step command a_zc [m/s^2]")
     p.add_argument("--reward", choices=["shaped", "unshaped"], help="reward variant")
     p.add_argument("--substeps", type=int, help="RK4 substeps per 0.01 s step")
+    security = p.add_argument_group("security (as the C++ clients' flags)")
+    security.add_argument("--tls", action="store_true", help="TLS with the system roots")
+    security.add_argument("--tls-ca", help="PEM CA bundle the server certificate must chain to")
+    security.add_argument("--tls-cert", help="PEM client certificate (mTLS)")
+    security.add_argument("--tls-key", help="PEM key of the client certificate")
+    security.add_argument("--tls-server-name", help="expected name in the server certificate")
+    security.add_argument("--auth-token", help="bearer token")
+    security.add_argument("--auth-token-file", help="file holding the bearer token")
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error("--episodes must be at least 1")
@@ -61,9 +70,12 @@ def main(argv=None):
         ("command_mps2", args.command_mps2), ("reward", args.reward),
         ("substeps", args.substeps)) if value is not None}
     gains = np.array(args.gains)
+    security = ClientSecurity(tls=args.tls, tls_ca=args.tls_ca, tls_cert=args.tls_cert,
+                              tls_key=args.tls_key, tls_server_name=args.tls_server_name,
+                              auth_token=args.auth_token, auth_token_file=args.auth_token_file)
     returns = []
     try:
-        with AirframeEnv(args.target, **defaults) as env:
+        with AirframeEnv(args.target, security=security, **defaults) as env:
             print(f"gains K_DC,K_A,K_I,K_g = {','.join(f'{g:g}' for g in gains)}; "
                   f"server {env.server_spec.server_version or '?'} at {args.target}")
             for k in range(args.episodes):
@@ -76,6 +88,9 @@ def main(argv=None):
     except EnvError as error:
         print(f"aeropilot.fly: {error}", file=sys.stderr)
         return 1
+    except ValueError as error:  # a bad security setting
+        print(f"aeropilot.fly: {error}", file=sys.stderr)
+        return 2
     print(f"mean return {np.mean(returns):.6f} over {len(returns)} episodes "
           f"(median {np.median(returns):.6f})")
     return 0

@@ -66,7 +66,8 @@ def fetch_spec(stub, target=None, timeout=None):
         return EnvSpec(stub.GetSpec(env_pb2.GetSpecRequest(), timeout=timeout))
 
 
-def get_spec(target="localhost:50051", timeout=10.0):
-    """The EnvSpec of the server at ``target`` (EnvError if it cannot answer)."""
-    with open_channel(target) as channel:
+def get_spec(target="localhost:50051", timeout=10.0, security=None):
+    """The EnvSpec of the server at ``target`` (EnvError if it cannot answer);
+    ``security``: an aeropilot.ClientSecurity for TLS / token servers."""
+    with open_channel(target, security) as channel:
         return fetch_spec(env_stub(channel), target, timeout)

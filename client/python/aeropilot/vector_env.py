@@ -18,7 +18,8 @@ class VectorAirframeEnv:
 
     ``VectorAirframeEnv(target, num_envs, **defaults)`` opens one Session
     stream; its episodes belong to the stream and are freed when it closes.
-    ``defaults`` are episode options as for AirframeEnv.
+    ``defaults`` are episode options as for AirframeEnv; ``security`` (an
+    aeropilot.ClientSecurity) sets TLS / mTLS and the bearer token.
 
     ``reset(seed=None, options=None) -> (obs, infos)``: ``seed`` an int gives
     sub-env i the seed ``seed + i`` (a sequence gives one seed per sub-env);
@@ -47,13 +48,14 @@ class VectorAirframeEnv:
     metadata = {"render_modes": [], "autoreset_mode": "NextStep"}
     render_mode = None
 
-    def __init__(self, target="localhost:50051", num_envs=1, *, timeout=30.0, **defaults):
+    def __init__(self, target="localhost:50051", num_envs=1, *, timeout=30.0, security=None,
+                 **defaults):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs: expected a positive integer, got {num_envs!r}")
         self.num_envs = int(num_envs)
         self._defaults = opts.check_options(defaults, "defaults")
         self.target = target
-        self._channel = open_channel(target)
+        self._channel = open_channel(target, security)
         try:
             stub = env_stub(self._channel)
             self.server_spec = fetch_spec(stub, target, timeout)
