@@ -90,3 +90,21 @@ def test_fin_mode_observes_six_values(target):
         assert obs.shape == (6,)
         np.testing.assert_allclose(obs, [info["alpha"], info["q"], info["mach"], info["h"],
                                          info["az"], info["az_ref"]])
+
+
+def test_diverging_gains_terminate_the_episode(env):
+    env.reset(seed=0, options={"alpha0_deg": 0.0, "mach0": 3.0, "h0_m": 10000.0})
+    wild = [3.0, 0.05, 100.0, 2.0]  # K_g > 0: the wrong sign, unstable
+    for k in range(1, 201):
+        obs, reward, terminated, truncated, info = env.step(wild)
+        if terminated:
+            break
+    assert terminated and not truncated and k < 50
+    assert not np.all(np.isfinite(obs))
+    # SPEC/episode.h: the diverged episode is charged -10 per remaining step.
+    assert reward == pytest.approx(-10.0 * (200 - k + 1), rel=0.01)
+    with pytest.raises(aeropilot.EnvError) as err:
+        env.step(GAINS)
+    assert err.value.code.name == "FAILED_PRECONDITION"
+    obs, info = env.reset(seed=0)
+    assert np.all(np.isfinite(obs))

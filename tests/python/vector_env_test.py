@@ -111,3 +111,18 @@ def test_bad_actions_shape_is_rejected(target):
 def test_num_envs_must_be_positive(target):
     with pytest.raises(ValueError, match="num_envs"):
         aeropilot.VectorAirframeEnv(target, 0)
+
+
+def test_terminated_sub_env_auto_resets_alone(target):
+    with aeropilot.VectorAirframeEnv(target, 2, alpha0_deg=0.0, mach0=3.0, h0_m=10000.0) as venv:
+        venv.reset(seed=0)
+        actions = np.array([GAINS, [3.0, 0.05, 100.0, 2.0]])  # sub-env 1 diverges
+        for k in range(1, 50):
+            obs, rewards, terminated, truncated, infos = venv.step(actions)
+            if terminated[1]:
+                break
+        assert terminated.tolist() == [False, True] and not truncated.any()
+        obs, rewards, terminated, truncated, infos = venv.step(np.tile(GAINS, (2, 1)))
+        assert infos["autoreset"].tolist() == [False, True]
+        assert infos["step"].tolist() == [k + 1, 0]
+        assert rewards[1] == 0.0 and np.all(np.isfinite(obs))
