@@ -1,9 +1,15 @@
 """EpisodeResult messages to Gymnasium observations and info dicts."""
+import operator
+
 import numpy as np
 
 # The full-state keys of info, in State field order (SI units, radians).
 STATE_KEYS = ("t", "alpha", "q", "theta", "mach", "h", "delta", "delta_dot",
               "az", "az_ref", "x_i", "az_cmd")
+# attrgetter reads many fields in one C call: the batch paths below are the
+# Python side's main cost for large vector envs.
+_STATE_FIELDS = operator.attrgetter(*STATE_KEYS, "step")
+_OUTCOME_FIELDS = operator.attrgetter("reward", "terminated", "truncated")
 
 
 def observation(result):
@@ -20,12 +26,25 @@ def info(result):
     return out
 
 
+def batch_observations(results, dim):
+    """The observations of many results as an (n, dim) array."""
+    flat = np.fromiter((x for r in results for x in r.observation),
+                       dtype=np.float64, count=len(results) * dim)
+    return flat.reshape(len(results), dim)
+
+
+def batch_outcomes(results):
+    """(rewards, terminated, truncated) arrays of many results."""
+    table = np.array(list(map(_OUTCOME_FIELDS, results)), dtype=np.float64).reshape(-1, 3)
+    return table[:, 0].copy(), table[:, 1] != 0, table[:, 2] != 0
+
+
 def batch_infos(results):
     """info() of many results as a dict of numpy arrays."""
-    states = [r.state for r in results]
-    out = {key: np.array([getattr(s, key) for s in states], dtype=np.float64)
-           for key in STATE_KEYS}
-    out["step"] = np.array([s.step for s in states], dtype=np.int64)
+    table = np.array(list(map(_STATE_FIELDS, [r.state for r in results])),
+                     dtype=np.float64).reshape(-1, len(STATE_KEYS) + 1)
+    out = {key: table[:, j].copy() for j, key in enumerate(STATE_KEYS)}
+    out["step"] = table[:, -1].astype(np.int64)
     out["seed"] = np.array([r.seed for r in results], dtype=np.uint64)
     out["episode_id"] = np.array([r.episode_id for r in results], dtype=np.uint64)
     return out

@@ -28,12 +28,18 @@ class SessionStream:
 
     def send(self, kind, message):
         """Sends a request (kind: "reset", "step", "close" or "spec"); returns its id."""
+        request = env_pb2.SessionRequest()
+        getattr(request, kind).CopyFrom(message)
+        return self.send_request(request)
+
+    def send_request(self, request):
+        """Sends a SessionRequest built by the caller (no copy; its request_id
+        is set here); returns its id."""
         if self._closed:
             raise EnvError(grpc.StatusCode.CANCELLED, "the session stream is closed")
         request_id = self._next_id
         self._next_id += 1
-        request = env_pb2.SessionRequest(request_id=request_id)
-        getattr(request, kind).CopyFrom(message)
+        request.request_id = request_id
         self._requests.put(request)
         self._pending.append(request_id)
         return request_id

@@ -118,11 +118,12 @@ class VectorAirframeEnv:
             request = self._reset_request(to_reset, [autoreset_options] * len(to_reset), seeds)
             sent.append(("reset", to_reset, self._session.send("reset", request)))
         if to_step:
-            rows = actions.tolist()
-            request = env_pb2.StepRequest(steps=[
-                env_pb2.StepRequest.Item(episode_id=self._ids[i], action=rows[i])
-                for i in to_step])
-            sent.append(("step", to_step, self._session.send("step", request)))
+            rows, ids = actions.tolist(), self._ids
+            request = env_pb2.SessionRequest()
+            add = request.step.steps.add  # built in place: no per-item objects or copy
+            for i in to_step:
+                add(episode_id=ids[i], action=rows[i])
+            sent.append(("step", to_step, self._session.send_request(request)))
         replies = [self._session.receive() for _ in sent]
 
         first_error = next((r for r in replies if isinstance(r, EnvError)), None)
@@ -142,9 +143,7 @@ class VectorAirframeEnv:
             raise first_error
 
         obs = self._stack_observations(ordered)
-        rewards = np.array([r.reward for r in ordered], dtype=np.float64)
-        terminated = np.array([r.terminated for r in ordered], dtype=bool)
-        truncated = np.array([r.truncated for r in ordered], dtype=bool)
+        rewards, terminated, truncated = results.batch_outcomes(ordered)
         autoreset = np.zeros(self.num_envs, dtype=bool)
         autoreset[to_reset] = True
         # A reset's result carries reward 0 and no end flags already.
@@ -220,10 +219,7 @@ class VectorAirframeEnv:
             self._seeds[i] = episode.seed
 
     def _stack_observations(self, items):
-        dim = self.single_observation_space.shape[0]
-        flat = np.fromiter((x for item in items for x in item.observation),
-                           dtype=np.float64, count=len(items) * dim)
-        return flat.reshape(len(items), dim)
+        return results.batch_observations(items, self.single_observation_space.shape[0])
 
     def _set_spaces(self, action_mode):
         self.action_mode = action_mode
