@@ -97,6 +97,7 @@ class AirframeEnv:
 
     metadata = {"render_modes": []}
     render_mode = None
+    spec = None  # Gymnasium's registration spec (this env is not registered)
 
     def __init__(self, target="localhost:50051", *, transport="unary", timeout=30.0,
                  security=None, **defaults):
