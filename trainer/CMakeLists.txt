@@ -24,7 +24,8 @@ add_library(aeropilot_trainer
   state_features.cc
   config_flags.cc
   trainer.cc)
-target_link_libraries(aeropilot_trainer PUBLIC aeropilot_ddpg aeropilot_proto spdlog::spdlog CLI11::CLI11)
+target_link_libraries(aeropilot_trainer PUBLIC aeropilot_ddpg aeropilot_proto aeropilot_server_common
+                      spdlog::spdlog CLI11::CLI11)
 
 add_executable(aeropilot-train main.cc)
 target_link_libraries(aeropilot-train PRIVATE aeropilot_trainer)

@@ -2,7 +2,8 @@
 
 namespace aeropilot::trainer {
 
-EnvSession::EnvSession(std::string target) : target_(std::move(target)) {}
+EnvSession::EnvSession(std::string target, common::ClientSecurityOptions security)
+    : target_(std::move(target)), security_(std::move(security)) {}
 
 EnvSession::~EnvSession() { Close(); }
 
@@ -14,7 +15,12 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
   // A fresh channel per attempt: a channel stuck in backoff would delay reconnects.
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
-  channel_ = grpc::CreateCustomChannel(target_, grpc::InsecureChannelCredentials(), args);
+  std::string error;
+  channel_ = common::CreateClientChannel(target_, security_, args, &error);
+  if (!channel_) {
+    last_error_ = error;
+    return false;
+  }
   if (!channel_->WaitForConnected(std::chrono::system_clock::now() + timeout)) {
     last_error_ = "cannot connect to " + target_;
     channel_.reset();

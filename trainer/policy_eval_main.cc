@@ -20,6 +20,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "server/common/security_flags.h"
 #include "trainer/env_session.h"
 #include "trainer/nn/policy.h"
 
@@ -44,6 +45,8 @@ int main(int argc, char** argv) {
   int count = 200, substeps = 5, max_steps = 200;
   double alpha_max_deg = 60.0, penalty = 10.0;
   app.add_option("--target", target, "Env server HOST:PORT");
+  aeropilot::common::ClientSecurityOptions security;
+  aeropilot::common::AddClientSecurityFlags(app, &security);
   auto* p = app.add_option("--policy", policy_path, "Policy checkpoint (*.apck)");
   app.add_option("--gains", gains_text, "Constant gains K_DC,K_A,K_I,K_g instead of a policy")->excludes(p);
   app.add_option("--count", count, "Number of starts")->check(CLI::Range(1, 4096));
@@ -74,7 +77,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  trainer::EnvSession session(target);
+  trainer::EnvSession session(target, security);
   if (!session.Open(std::chrono::seconds(5))) {
     std::cerr << session.last_error() << "\n";
     return 1;

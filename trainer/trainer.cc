@@ -174,7 +174,7 @@ void Run::ConnectAll() {
   for (const auto& target : o_.targets) {
     for (int k = 0; k < c_.workers_per_target; ++k) {
       Worker w;
-      w.session = std::make_unique<EnvSession>(target);
+      w.session = std::make_unique<EnvSession>(target, o_.security);
       w.slots.resize(c_.episodes_per_worker);
       workers_.push_back(std::move(w));
     }
@@ -341,8 +341,7 @@ void Run::Reserve(Slot& s) {
 }
 
 void Run::RunUpdates(int64_t n) {
-  const int64_t ready = std::max<int64_t>(c_.batch_size, c_.warmup_steps);
-  if (replay_.size() < ready) return;
+  if (replay_.size() < c_.batch_size || env_steps_ < c_.warmup_steps) return;
   for (int64_t i = 0; i < n; ++i) {
     replay_.Sample(c_.batch_size, replay_rng_, &batch_);
     agent_.Update(batch_, agent_.updates() >= c_.critic_warmup_updates);

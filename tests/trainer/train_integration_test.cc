@@ -52,9 +52,10 @@ class EnvServer {
     file_ = f;
   }
   ~EnvServer() { Stop(); if (file_) fclose(file_); }
-  void Stop() {
+  // SIGTERM: clean shutdown; SIGKILL: a crashed or vanished server.
+  void Stop(int signal = SIGTERM) {
     if (pid_ > 0) {
-      kill(pid_, SIGTERM);
+      kill(pid_, signal);
       waitpid(pid_, nullptr, 0);
       pid_ = -1;
     }
@@ -72,6 +73,7 @@ ddpg::TrainerConfig SmallConfig(int episodes) {
   ddpg::SetConfigValue(root, "episodes", std::to_string(episodes));
   ddpg::SetConfigValue(root, "env.max_steps", "40");
   ddpg::SetConfigValue(root, "agent.warmup_steps", "64");
+  ddpg::SetConfigValue(root, "agent.batch_size", "16");
   ddpg::SetConfigValue(root, "agent.critic_warmup_updates", "100");
   ddpg::SetConfigValue(root, "parallel.episodes_per_worker", "4");
   ddpg::SetConfigValue(root, "checkpoint.every_episodes", "8");
@@ -165,7 +167,7 @@ TEST(TrainIntegration, StopsWithACheckpointWhenTheServerIsGone) {
   c.server_loss_timeout_s = 1.0;
   std::thread killer([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(700));
-    server->Stop();
+    server->Stop(SIGKILL);
   });
   const TrainResult r = Train(c, {{server->address()}, dir.string(), false, false});
   killer.join();

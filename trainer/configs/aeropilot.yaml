@@ -43,7 +43,7 @@ agent:
   updates_per_step: 1           # per control step, as the paper
   action_repeat: 10             # recipe: a decision holds the gains for 10 control steps
                                 # (0.1 s, the agent's sample time); gamma 0.99 per step
-  warmup_steps: 2000
+  warmup_steps: 20000           # recipe: 100 episodes of the warm-start policy before any update
   critic_warmup_updates: 20000  # recipe: critics learn the warm-start policy's value first
   twin_critics: true            # recipe: TD3 twin critics (min target)
   target_noise: 0.05            # recipe: TD3 target policy smoothing (u units) ...
