@@ -57,6 +57,8 @@ EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config
     OscillationOptions o;
     o.from_t = 0.5 * t.back();
     o.amplitude_floor = kEpisodeOscillationFloor;
+    o.min_half_cycles = 6;
+    o.max_quiet_at_end_s = kEpisodeQuietAtEndS;
     run.metrics.stable = alpha_ok && !AnalyseOscillation(t, dd, o).growing;
   }
   return run;

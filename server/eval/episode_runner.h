@@ -28,9 +28,11 @@ struct EpisodeRun {
 
 // The stability verdict of an episode: the state stayed finite, |alpha|
 // stayed below 90 deg, and delta_dot carries no growing oscillation over the
-// second half of the episode (amplitudes below 1e-3 rad/s are ignored).
+// second half of the episode (the test of margins.h: amplitudes below
+// 1e-2 rad/s ignored, the oscillation must last to the end).
 inline constexpr double kStableAlphaLimitRad = 1.5707963267948966;
-inline constexpr double kEpisodeOscillationFloor = 1e-3;
+inline constexpr double kEpisodeOscillationFloor = 1e-2;
+inline constexpr double kEpisodeQuietAtEndS = 0.3;
 
 EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config,
                       bool keep_trajectory);

@@ -2,6 +2,7 @@
 // SIGTERM / SIGINT shut it down cleanly (in-flight calls get 5 s, then are
 // cancelled, which stops their work).
 #include <csignal>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <thread>
@@ -53,6 +54,13 @@ int main(int argc, char** argv) {
   aeropilot::common::AddServerSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
 
+  // Installed layouts (the container) ship the table beside the binary:
+  // <prefix>/bin/aeropilot-eval-server and <prefix>/share/aeropilot/.
+  if (app.count("--baseline-table") == 0 && !std::filesystem::exists(baseline_table)) {
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe");
+    const auto installed = exe.parent_path().parent_path() / "share/aeropilot/baseline_gains.csv";
+    if (std::filesystem::exists(installed)) baseline_table = installed.string();
+  }
   try {
     opt.baseline = aeropilot::eval::LoadBaselinePolicy(baseline_table);
   } catch (const std::exception& e) {

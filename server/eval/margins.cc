@@ -134,6 +134,7 @@ bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz) {
   o.from_t = r.analysis_from_s;
   o.amplitude_floor = kMarginOscillationFloor;
   o.min_half_cycles = 6;
+  o.max_quiet_at_end_s = kMarginQuietAtEndS;
   const OscillationAnalysis a = AnalyseOscillation(r.fine_t, r.fine_delta_dot, o);
   if (frequency_hz) *frequency_hz = a.frequency_hz;
   return r.diverged || a.growing;

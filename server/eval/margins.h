@@ -54,8 +54,12 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
                                       const LoopPerturbation& perturbation);
 
 // Half-cycle amplitudes of delta_dot below this [rad/s] are not an
-// oscillation (table breakpoints and rounding leave wiggles far smaller).
-inline constexpr double kMarginOscillationFloor = 1e-4;
+// oscillation: the settling of a slow transient, gain tables' breakpoints and
+// a state-dependent policy leave wiggles of 1e-3 rad/s at a few Hz, while
+// the step excites a near-critical mode at 0.1-10 rad/s.
+inline constexpr double kMarginOscillationFloor = 1e-2;
+// A growing oscillation lasts to the end of the run (see OscillationOptions).
+inline constexpr double kMarginQuietAtEndS = 0.3;
 
 // Unstable: diverged, or delta_dot carries a growing oscillation from
 // analysis_from_s on. `frequency_hz` receives the oscillation frequency

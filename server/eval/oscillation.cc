@@ -23,11 +23,13 @@ OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<cons
   }
   // Half-cycle amplitudes at the midpoints between successive extrema.
   std::vector<double> amp_t, amp;
+  double last_end = -1e300;  // when the last half-cycle above the floor ended
   for (size_t i = 1; i < ext_v.size(); ++i) {
     const double a = 0.5 * std::abs(ext_v[i] - ext_v[i - 1]);
     if (a >= o.amplitude_floor) {
       amp_t.push_back(0.5 * (ext_t[i] + ext_t[i - 1]));
       amp.push_back(a);
+      last_end = ext_t[i];
     }
   }
   r.half_cycles = static_cast<int>(amp.size());
@@ -49,7 +51,8 @@ OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<cons
     den += (amp_t[i] - mt) * (amp_t[i] - mt);
   }
   r.growth_rate_per_s = den > 0 ? num / den : 0.0;
-  r.growing = r.growth_rate_per_s > 0.0;
+  const bool lasts = !t.empty() && t.back() - last_end <= o.max_quiet_at_end_s;
+  r.growing = r.growth_rate_per_s > 0.0 && lasts;
   return r;
 }
 

@@ -13,10 +13,14 @@ struct OscillationOptions {
   double from_t = 0.0;           // ignore samples before this time (the step transient)
   double amplitude_floor = 1e-6; // half-cycle amplitudes below this are numerical noise
   int min_half_cycles = 4;       // fewer above the floor: no sustained oscillation
+  // A growing oscillation is still there at the end of the record: the last
+  // half-cycle above the floor must end within this of the last sample
+  // (the settling wiggles of a slow transient die out before).
+  double max_quiet_at_end_s = 1e300;
 };
 
 struct OscillationAnalysis {
-  bool growing = false;        // least-squares slope of ln(amplitude) over time > 0
+  bool growing = false;        // slope of ln(amplitude) > 0 and the oscillation lasts to the end
   double growth_rate_per_s = 0;
   double frequency_hz = 0;     // from the extrema times (0 if too few)
   int half_cycles = 0;         // above the floor, from from_t on

@@ -57,6 +57,16 @@ TEST(Margins, SlowTrimDriftAtTenKilometresIsNotInstability) {
   EXPECT_NEAR(m.pm_deg, m.linear.margins.pm_deg, 2.0);
 }
 
+TEST(Margins, SettlingWigglesAreNotInstability) {
+  // The best single constant vector of docs/baselines.md: at k = 4 its slow
+  // settling leaves a few 1e-3 rad/s wiggles in delta_dot that once read as
+  // growth (GM 12.0 dB against the linear 15.6 dB).
+  const ConstantGainPolicy p({1.096, 0.0092, 8.84, -0.256});
+  const HeightMarginResult m = ComputeMargins(p, 6000, MarginOptions{});
+  EXPECT_NEAR(m.gm_db, m.linear.margins.gm_db, 1.0);
+  EXPECT_NEAR(m.pm_deg, m.linear.margins.pm_deg, 2.0);
+}
+
 TEST(Margins, BaselinePassesAtSixEightTenKilometres) {
   const auto p = LoadBaselinePolicy(kTable);
   for (double h : {6000.0, 8000.0, 10000.0}) {

@@ -46,6 +46,23 @@ TEST(Oscillation, GrowingUnderADriftIsGrowing) {
   EXPECT_NEAR(a.frequency_hz, 20.0, 0.1);
 }
 
+TEST(Oscillation, WigglesThatDieOutBeforeTheEndAreNotGrowing) {
+  // A burst of growing ripple between 0.5 and 1.5 s, then quiet: with the
+  // end-of-record rule it is a transient, without it growth.
+  std::vector<double> t, s;
+  for (int i = 0; i <= 3000; ++i) {
+    const double ti = i * 1e-3;
+    t.push_back(ti);
+    s.push_back(ti > 0.5 && ti < 1.5 ? 0.01 * std::exp(ti) * std::sin(2 * M_PI * 4 * ti) : 0.0);
+  }
+  OscillationOptions o;
+  o.from_t = 0.5;
+  o.amplitude_floor = 1e-4;
+  EXPECT_TRUE(AnalyseOscillation(t, s, o).growing);
+  o.max_quiet_at_end_s = 0.3;
+  EXPECT_FALSE(AnalyseOscillation(t, s, o).growing);
+}
+
 TEST(Oscillation, BelowTheFloorIsNoOscillation) {
   const auto a = Analyse(0.5, 8.0, 1e-6, 0.0);
   EXPECT_FALSE(a.growing);

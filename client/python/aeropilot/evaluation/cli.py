@@ -102,7 +102,7 @@ def main(argv=None):
     with open(os.path.join(args.out, "summary.md"), "w") as f:
         f.write(report.markdown(out, fig_list))
     with open(os.path.join(args.out, "command.json"), "w") as f:
-        json.dump({"argv": sys.argv if argv is None else ["aeropilot-eval", *argv]}, f)
+        json.dump({"argv": ["aeropilot-eval", *(sys.argv[1:] if argv is None else argv)]}, f)
         f.write("\n")
     if not args.quiet:
         print(f"wrote {os.path.join(args.out, 'report.json')}", file=sys.stderr)

@@ -99,7 +99,7 @@ def margin_responses(path, name, result):
 def metric_table(path, report, metrics):
     """Every policy against every metric (medians), as a table image."""
     names = list(report["policies"])
-    cols = ["stable"] + [h for _, h in metrics] + ["robust stable"]
+    cols = ["stable"] + [h for _, h in metrics] + ["robust stable", "min GM [dB]", "min PM [deg]"]
     cells = []
     for n in names:
         p = report["policies"][n]
@@ -108,6 +108,11 @@ def metric_table(path, report, metrics):
             v = p["evaluate"]["metrics"][m]["median"]
             row.append("never" if v is None else f"{v:.3g}")
         row.append(f"{100 * p['robustness']['fraction_stable']:.1f} %")
+        for key in ("gm_db", "pm_deg"):
+            vals = [m[key] for m in p["margins"]]
+            row.append("-" if not vals else
+                       ("inf" if any(v is None for v in vals) and all(v is None for v in vals)
+                        else f"{min(v for v in vals if v is not None):.3g}"))
         cells.append(row)
     fig, ax = plt.subplots(figsize=(1.4 * len(cols) + 2, 0.5 * len(names) + 1.2))
     ax.axis("off")
@@ -115,7 +120,7 @@ def metric_table(path, report, metrics):
     table.auto_set_font_size(False)
     table.set_fontsize(8)
     table.scale(1, 1.5)
-    ax.set_title("Medians over the envelope starts")
+    ax.set_title("Medians over the envelope starts; margins: the smallest over the heights")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
