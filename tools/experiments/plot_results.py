@@ -158,7 +158,7 @@ def main(argv):
             labels.append(f"default\nseed {k + 1}")
         axes[0].boxplot([np.clip(d, -200, 0) for d in data], labels=labels, showfliers=True)
         axes[0].set_ylim(-60, 0)
-        axes[0].set_ylabel("shaped return (200 evaluation starts; clipped at -60 for display)")
+        axes[0].set_ylabel("shaped return (axis cut at -60)")
         axes[0].grid(True, alpha=0.3)
         axes[0].set_title("Return per start")
         gain = np.mean(per_start["aeropilot"], axis=0) - bc
