@@ -26,8 +26,10 @@ if [ -z "$plugin" ]; then
   exit 1
 fi
 
-# Build into a scratch directory and swap it in, so a failed run never leaves
-# half a set of modules behind (and removed .proto files leave no stale module).
+# Build into a scratch directory, then rename file by file: every module is
+# replaced atomically, so concurrent builds (several build dirs share this
+# source tree) and running tests never see a half-written module.
+mkdir -p "$here/aeropilot"
 tmp=$(mktemp -d "$here/aeropilot/._proto.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 "$protoc" -I "$proto_dir" \
@@ -36,6 +38,12 @@ trap 'rm -rf "$tmp"' EXIT
   --plugin=protoc-gen-grpc_python="$plugin" \
   "$proto_dir"/aeropilot/v1/*.proto
 : > "$tmp/aeropilot/v1/__init__.py"
-rm -rf "$out"
-mv "$tmp" "$out"
-trap - EXIT
+mkdir -p "$out/aeropilot/v1"
+# Modules of .proto files that no longer exist go.
+for old in "$out"/aeropilot/v1/*.py; do
+  [ -e "$old" ] || continue
+  [ -e "$tmp/aeropilot/v1/$(basename "$old")" ] || rm -f "$old"
+done
+for new in "$tmp"/aeropilot/v1/*.py; do
+  mv -f "$new" "$out/aeropilot/v1/"
+done

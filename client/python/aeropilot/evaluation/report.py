@@ -46,6 +46,7 @@ def margins_list(result):
             "oscillation_hz": h.oscillation_hz,
             "linear": {"gm_db": finite_or_none(h.linear.gm_db),
                        "pm_deg": finite_or_none(h.linear.pm_deg),
+                       "critical_delay_s": finite_or_none(h.linear.critical_delay_s),
                        "closed_loop_stable": h.linear.closed_loop_stable,
                        "alpha_trim_deg": math.degrees(h.linear.alpha_trim_rad)},
         })
@@ -91,10 +92,13 @@ def markdown(report, figures):
             for h in heights:
                 m = by_h.get(h)
                 row.append("-" if m is None else
-                           f"{_fmt(m[key], 3)} {'pass' if m[passed] else 'FAIL'}")
+                           f"{_fmt(m[key], 3)} ({_fmt(m['linear'][key], 3)}) "
+                           f"{'pass' if m[passed] else 'FAIL'}")
         lines.append("| " + " | ".join(row) + " |")
-    lines += ["", "GM > 6 dB and PM > 45 deg pass (the paper's criteria). Margins by the "
-              "paper's nonlinear method; report.json has the linear cross-check beside them.", ""]
+    lines += ["", "GM > 6 dB and PM > 45 deg pass (the paper's criteria), judged on the "
+              "paper's nonlinear method; in parentheses the linear cross-check at the post-step "
+              "trim. Where the two differ a lot, the loop's critical oscillation is a "
+              "large-amplitude nonlinear one (docs/eval.md).", ""]
     lines += ["## Figures", ""]
     for title, fname in figures:
         lines += [f"### {title}", "", f"![{title}]({fname})", ""]
