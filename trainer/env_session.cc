@@ -1,6 +1,39 @@
 #include "trainer/env_session.h"
 
+#include <map>
+#include <mutex>
+
 namespace aeropilot::trainer {
+
+namespace {
+
+// Sessions of one process to the same target (and security) share one
+// round_robin channel. A target that resolves to several addresses
+// (dns:///env-server:50051: one A record per replica) then gets each new
+// Session stream on the next replica, so the workers spread evenly. With a
+// channel per session every stream goes wherever that channel connected
+// first (deploy/ measured 6 streams over 3 replicas: [1, 0, 5], [0, 4, 2];
+// shared: [2, 2, 2] each time). With one address this is pick_first. The
+// channel lives while a session holds it: when all let go, the next Open
+// gets a fresh one.
+std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
+                                             const common::ClientSecurityOptions& security,
+                                             const grpc::ChannelArguments& args,
+                                             std::string* error) {
+  static std::mutex mu;
+  static std::map<std::string, std::weak_ptr<grpc::Channel>> channels;
+  const std::string key = target + '\n' + (security.tls ? "tls" : "-") + '\n' + security.tls_ca_file +
+                          '\n' + security.tls_cert_file + '\n' + security.tls_key_file + '\n' +
+                          security.tls_server_name + '\n' + security.auth_token + '\n' +
+                          security.auth_token_file;
+  std::lock_guard lock(mu);
+  if (auto existing = channels[key].lock()) return existing;
+  auto channel = common::CreateClientChannel(target, security, args, error);
+  if (channel) channels[key] = channel;
+  return channel;
+}
+
+}  // namespace
 
 EnvSession::EnvSession(std::string target, common::ClientSecurityOptions security)
     : target_(std::move(target)), security_(std::move(security)) {}
@@ -12,11 +45,12 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
-  // A fresh channel per attempt: a channel stuck in backoff would delay reconnects.
+  // Short reconnect backoff: a shared channel in backoff must not delay reconnects.
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
+  args.SetLoadBalancingPolicyName("round_robin");
   std::string error;
-  channel_ = common::CreateClientChannel(target_, security_, args, &error);
+  channel_ = SharedChannel(target_, security_, args, &error);
   if (!channel_) {
     last_error_ = error;
     return false;

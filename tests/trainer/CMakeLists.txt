@@ -9,3 +9,4 @@ aeropilot_test(trainer_integration_test SOURCES train_integration_test.cc LIBS a
 if(TARGET aeropilot-env-server)
   add_dependencies(trainer_integration_test aeropilot-env-server)
 endif()
+aeropilot_test(trainer_env_session_spread_test SOURCES env_session_spread_test.cc LIBS aeropilot_trainer aeropilot_env)
