@@ -155,6 +155,7 @@ class Run {
   ddpg::Batch batch_;
   std::vector<Worker> workers_;
 
+  int64_t reconnects_ = 0;
   int64_t completed_ = 0, in_flight_ = 0, reserved_ = 0, next_index_ = 0, abandoned_ = 0, diverged_ = 0;
   int64_t env_steps_ = 0, updates_done_ = 0;
   double pending_updates_ = 0.0;
@@ -457,6 +458,7 @@ void Run::WriteSummary(const TrainResult& r) {
       {"episodes_requested", c_.episodes},
       {"episodes_diverged", diverged_},
       {"episodes_abandoned", abandoned_},
+      {"reconnects", reconnects_},
       {"best_return", std::isfinite(best_return_) ? nlohmann::json(best_return_) : nlohmann::json()},
       {"best_episode", best_episode_},
       {"final_average", window_.empty() ? nlohmann::json() : nlohmann::json(window_sum_ / window_.size())},
@@ -516,8 +518,10 @@ TrainResult Run::Execute() {
     for (auto& w : workers_) {
       if (!w.up && Clock::now() >= w.retry_at) {
         // Short attempts: the other workers keep training meanwhile.
-        if (Reconnect(w, std::chrono::milliseconds(250)))
+        if (Reconnect(w, std::chrono::milliseconds(250))) {
+          ++reconnects_;
           spdlog::info("reconnected to {}", w.session->target());
+        }
       }
       if (w.up) {
         const auto t0 = Clock::now();

@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 // Starts aeropilot-env-server on a free port; stops it with SIGTERM.
 class EnvServer {
  public:
-  EnvServer() {
+  explicit EnvServer(const std::string& address = "127.0.0.1:0") {
     const std::string bin = std::string(AEROPILOT_BINARY_DIR) + "/bin/aeropilot-env-server";
     int out[2];
     if (pipe(out) != 0) return;
@@ -34,7 +34,7 @@ class EnvServer {
     if (pid_ == 0) {
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
-      execl(bin.c_str(), bin.c_str(), "--address", "127.0.0.1:0", static_cast<char*>(nullptr));
+      execl(bin.c_str(), bin.c_str(), "--address", address.c_str(), static_cast<char*>(nullptr));
       _exit(127);
     }
     close(out[1]);
@@ -175,6 +175,49 @@ TEST(TrainIntegration, StopsWithACheckpointWhenTheServerIsGone) {
   EXPECT_NE(r.message.find("no env server answered"), std::string::npos);
   EXPECT_NO_THROW(nn::Policy::Load((dir / "final_actor.apck").string()));
   EXPECT_EQ(Summary(dir)["stop_reason"], "server_lost");
+  fs::remove_all(dir);
+}
+
+TEST(TrainIntegration, SeveralTargetsShareTheWorkAndALostOneIsSurvived) {
+  EnvServer a, b;
+  ASSERT_FALSE(a.address().empty());
+  ASSERT_FALSE(b.address().empty());
+  const fs::path dir = FreshDir("two");
+  ddpg::TrainerConfig c = SmallConfig(300);
+  std::thread killer([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    b.Stop(SIGKILL);
+  });
+  const TrainResult r = Train(c, {{a.address(), b.address()}, dir.string(), false, false});
+  killer.join();
+  EXPECT_EQ(r.reason, StopReason::kCompleted);
+  EXPECT_EQ(r.episodes, 300);
+  EXPECT_EQ(CsvRows(dir / "episodes.csv"), 300);
+  const nlohmann::json s = Summary(dir);
+  EXPECT_EQ(s["layout"]["episodes_per_worker"], 4);
+  EXPECT_EQ(s["targets"].size(), 2u);
+  EXPECT_EQ(s["reconnects"], 0);  // b never came back; a did all the rest
+  fs::remove_all(dir);
+}
+
+TEST(TrainIntegration, ReconnectsWhenTheServerComesBack) {
+  auto server = std::make_unique<EnvServer>();
+  ASSERT_FALSE(server->address().empty());
+  const std::string address = server->address();
+  const fs::path dir = FreshDir("back");
+  ddpg::TrainerConfig c = SmallConfig(400);
+  c.server_loss_timeout_s = 30.0;
+  std::thread restarter([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    server->Stop(SIGKILL);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    server = std::make_unique<EnvServer>(address);  // same port
+  });
+  const TrainResult r = Train(c, {{address}, dir.string(), false, false});
+  restarter.join();
+  EXPECT_EQ(r.reason, StopReason::kCompleted) << r.message;
+  EXPECT_EQ(r.episodes, 400);
+  EXPECT_GE(Summary(dir)["reconnects"].get<int>(), 1);
   fs::remove_all(dir);
 }
 
