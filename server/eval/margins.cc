@@ -1,5 +1,6 @@
 #include "server/eval/margins.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -129,14 +130,24 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
 }
 
 bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz) {
-  if (r.diverged) return true;
   OscillationOptions o;
   o.from_t = r.analysis_from_s;
   o.amplitude_floor = kMarginOscillationFloor;
   o.min_half_cycles = 6;
   o.max_quiet_at_end_s = kMarginQuietAtEndS;
   const OscillationAnalysis a = AnalyseOscillation(r.fine_t, r.fine_delta_dot, o);
-  if (frequency_hz) *frequency_hz = a.frequency_hz;
+  if (frequency_hz) {
+    *frequency_hz = a.frequency_hz;
+    if (*frequency_hz == 0.0 && r.fine_t.size() > 1) {
+      // A run that diverged early has few half-cycles after analysis_from_s:
+      // read f from whatever oscillation it had after the first 0.2 s.
+      OscillationOptions early = o;
+      early.from_t = std::min(0.2, r.analysis_from_s);
+      early.min_half_cycles = 3;
+      early.max_quiet_at_end_s = 1e300;
+      *frequency_hz = AnalyseOscillation(r.fine_t, r.fine_delta_dot, early).frequency_hz;
+    }
+  }
   return r.diverged || a.growing;
 }
 
@@ -214,22 +225,27 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
   }
   res.gm_pass = res.gm_db > o.min_gm_db;
 
-  // Phase margin: grow the delay until unstable, bisect, read f at the
-  // just-unstable delay.
+  // Phase margin: grow the delay until unstable, bisect. f is read from the
+  // just-unstable response; if that one diverged before it had settled
+  // into its oscillation, from the just-stable one (at the critical delay
+  // both oscillate at the crossover frequency).
   double dlo = 0.0, dhi = 0.005;
   found = false;
-  double f_hi = 0.0;
+  double f_hi = 0.0, f_lo = 0.0;
+  bool hi_diverged = false;
   BrokenLoopResponse at_dhi;
   while (dhi <= o.max_delay_s && !Stopped(stop)) {
     double f = 0;
     auto r = trial({1.0, dhi}, &f);
     if (r.first) {
+      hi_diverged = r.second.diverged;
       at_dhi = std::move(r.second);
       f_hi = f;
       found = true;
       break;
     }
     dlo = dhi;
+    f_lo = f;
     dhi *= 2.0;
   }
   if (found) {
@@ -240,14 +256,16 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
       if (r.first) {
         dhi = mid;
         f_hi = f;
+        hi_diverged = r.second.diverged;
         at_dhi = std::move(r.second);
       } else {
         dlo = mid;
+        f_lo = f;
       }
     }
     res.critical_delay_s = 0.5 * (dlo + dhi);
-    res.oscillation_hz = f_hi;
-    res.pm_deg = 360.0 * f_hi * res.critical_delay_s;
+    res.oscillation_hz = (!hi_diverged || f_lo <= 0.0) ? f_hi : f_lo;
+    res.pm_deg = 360.0 * res.oscillation_hz * res.critical_delay_s;
     res.at_critical_delay = std::move(at_dhi);
   } else {
     res.critical_delay_s = kInf;

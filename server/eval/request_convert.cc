@@ -224,6 +224,7 @@ void FillHeightMargins(const HeightMarginResult& r, bool with_responses, v1::Hei
     l->set_gain_crossover_hz(r.linear.margins.gain_crossover_rad_s / (2 * sim::kPi));
     l->set_alpha_trim_rad(r.linear.trim.alpha);
     l->set_delta_trim_rad(r.linear.trim.delta);
+    l->set_critical_delay_s(r.linear.margins.critical_delay_s);
   }
   if (with_responses) {
     FillResponse(r.nominal, out->mutable_nominal_response());

@@ -40,7 +40,7 @@ agent:
   replay_capacity: 500000
   updates_per_step: 1
   action_repeat: 10
-  warmup_steps: 2000
+  warmup_steps: 20000
   critic_warmup_updates: 20000
   twin_critics: true
   target_noise: 0.050000000000000003
@@ -59,7 +59,7 @@ divergence:
   penalty_per_step: 10
   bootstrap_on_truncation: true
 checkpoint:
-  every_episodes: 1000
+  every_episodes: 200
   snapshot_every_episodes: 50
   save_replay: true
 run:
