@@ -118,6 +118,7 @@ class AirframeEnv:
         self._episode_seed = None
         self._np_random = None
         self._step_request = env_pb2.StepRequest(steps=[env_pb2.StepRequest.Item()])
+        self._step_item = self._step_request.steps[0]
         self._closed = False
 
     # -- Gymnasium API -----------------------------------------------------------
@@ -140,6 +141,7 @@ class AirframeEnv:
             self._episode_id = 0
             result = self._reset(0, episode_options)
         self._episode_id = result.episode_id
+        self._step_item.episode_id = result.episode_id
         self._episode_seed = result.seed
         self._set_spaces(merged.get("action_mode", "gains"))
         info = self._info(result)
@@ -150,11 +152,16 @@ class AirframeEnv:
         self._require_open()
         if not self._episode_id:
             raise RuntimeError("AirframeEnv.step() called before reset()")
-        # One request message per env, refilled in place (cheaper than building one).
-        request = self._step_request
-        request.steps[0].episode_id = self._episode_id
-        request.steps[0].action[:] = np.asarray(action, dtype=np.float64).ravel().tolist()
-        result = self._transport.step(request).results[0]
+        # One request message per env, refilled in place (cheaper than building one);
+        # reset() sets its episode id.
+        values = self._step_item.action
+        del values[:]
+        try:
+            values.extend(action)  # lists, tuples and 1-D arrays without numpy calls
+        except TypeError:  # nested (e.g. shape (1, 4)) or non-numeric
+            del values[:]
+            values.extend(np.asarray(action, dtype=np.float64).ravel().tolist())
+        result = self._transport.step(self._step_request).results[0]
         return (results.observation(result), result.reward, result.terminated,
                 result.truncated, self._info(result))
 

@@ -13,14 +13,16 @@ _OUTCOME_FIELDS = operator.attrgetter("reward", "terminated", "truncated")
 
 
 def observation(result):
-    return np.array(result.observation, dtype=np.float64)
+    # Slicing to a list first is about twice as fast as numpy reading the container.
+    return np.array(result.observation[:], dtype=np.float64)
+
+
+_INFO_KEYS = STATE_KEYS + ("step",)
 
 
 def info(result):
     """The state after the step (or at reset) plus step, seed and episode_id."""
-    state = result.state
-    out = {key: getattr(state, key) for key in STATE_KEYS}
-    out["step"] = state.step
+    out = dict(zip(_INFO_KEYS, _STATE_FIELDS(result.state)))
     out["seed"] = result.seed
     out["episode_id"] = result.episode_id
     return out
