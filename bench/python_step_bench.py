@@ -56,25 +56,28 @@ def start_server(bin_dir):
     return proc, found["target"]
 
 
-def percentiles_us(samples_ns):
+def percentiles_us(samples_ns, cpu_s):
+    """p50, p99, mean wall [us] and this process's CPU time (all threads) per call [us]."""
     us = np.asarray(samples_ns) / 1e3
-    return np.percentile(us, 50), np.percentile(us, 99), us.mean()
+    return np.percentile(us, 50), np.percentile(us, 99), us.mean(), cpu_s / len(us) * 1e6
 
 
 def env_step_latency(target, transport, steps, warmup):
     with aeropilot.AirframeEnv(target, transport=transport, **START) as env:
         env.reset(seed=0)
-        samples = []
+        samples, cpu = [], 0.0
         clock = time.perf_counter_ns
         for k in range(warmup + steps):
+            c0 = time.process_time()
             t0 = clock()
             _, _, terminated, truncated, _ = env.step(GAINS)
             t1 = clock()
             if k >= warmup:
                 samples.append(t1 - t0)
+                cpu += time.process_time() - c0
             if terminated or truncated:
                 env.reset()
-    return percentiles_us(samples)
+    return percentiles_us(samples, cpu)
 
 
 def stub_step_latency(target, steps, warmup):
@@ -87,18 +90,20 @@ def stub_step_latency(target, steps, warmup):
             episode_id=episode_id, action=GAINS.tolist())])
         again = env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item(
             episode_id=episode_id, options=env_pb2.EpisodeOptions(seed=0, **START))])
-        samples = []
+        samples, cpu = [], 0.0
         clock = time.perf_counter_ns
         for k in range(warmup + steps):
+            c0 = time.process_time()
             t0 = clock()
             result = stub.Step(request).results[0]
             t1 = clock()
             if k >= warmup:
                 samples.append(t1 - t0)
+                cpu += time.process_time() - c0
             if result.truncated or result.terminated:
                 stub.Reset(again)
         stub.Close(env_pb2.CloseRequest(episode_ids=[episode_id]))
-    return percentiles_us(samples)
+    return percentiles_us(samples, cpu)
 
 
 def vector_throughput(target, num_envs, min_env_steps, min_seconds):
@@ -136,19 +141,21 @@ def main():
     try:
         print(f"# Python client benchmark against {target}  "
               f"(python {sys.version.split()[0]}, grpcio {__import__('grpc').__version__}, "
-              f"{os.cpu_count()} cpus)\n")
-        print("| single-env path | p50 [us] | p99 [us] | mean [us] |")
-        print("|---|---|---|---|")
+              f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f} at start)\n")
+        print("| single-env path | p50 [us] | p99 [us] | mean [us] | client CPU per step [us] |")
+        print("|---|---|---|---|---|")
         for name, stats in (
                 ("bare stub unary Step", stub_step_latency(target, args.steps, args.warmup)),
                 ("AirframeEnv.step (unary)", env_step_latency(target, "unary", args.steps, args.warmup)),
                 ("AirframeEnv.step (session)", env_step_latency(target, "session", args.steps, args.warmup))):
-            print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} |", flush=True)
+            print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} | {stats[3]:.1f} |",
+                  flush=True)
         print("\n| VectorAirframeEnv num_envs | env-steps/s | ms per step() |")
         print("|---|---|---|")
         for n in (int(x) for x in args.num_envs.split(",")):
             rate, ms = vector_throughput(target, n, args.vector_env_steps, args.vector_seconds)
             print(f"| {n} | {rate:,.0f} | {ms:.3f} |", flush=True)
+        print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
     finally:
         if proc is not None:
             proc.terminate()
