@@ -81,7 +81,8 @@ TEST(Evaluate, NominalBaselineEpisodeIsTheBestEpisodeOfThePaper) {
   c.h0_m = 6000;
   const EpisodeRun r = RunEpisode(*p, c, true);
   EXPECT_TRUE(r.metrics.stable);
-  EXPECT_GT(r.metrics.episode_return, -1.5);
+  EXPECT_NEAR(r.metrics.episode_return, -0.55, 0.15);  // -0.588 here
+  EXPECT_DOUBLE_EQ(r.metrics.step.overshoot_pct, 0.0);     // the classical design's shape
   EXPECT_EQ(r.states.size(), 201u);
   EXPECT_EQ(r.gains.size(), 200u);
 }

@@ -130,6 +130,35 @@ TEST_F(EvalServiceTest, ExplicitScenariosWithDefaults) {
   EXPECT_NEAR(resp.result().episodes(0).metrics().episode_return(), -3.1035204428480503, 3e-4);
 }
 
+TEST_F(EvalServiceTest, RobustnessIsDeterministicBySeed) {
+  v1::RobustnessRequest req;
+  *req.mutable_policy() = Gains(1.2, 0.01, 5, -0.25);
+  req.set_samples(16);
+  req.set_seed(42);
+  req.set_include_samples(true);
+  v1::RobustnessResponse a, b, c;
+  ASSERT_TRUE(Robustness(req, &a).ok());
+  ASSERT_TRUE(Robustness(req, &b).ok());
+  req.set_seed(43);
+  ASSERT_TRUE(Robustness(req, &c).ok());
+  ASSERT_EQ(a.result().samples_size(), 16);
+  EXPECT_DOUBLE_EQ(a.result().uncertainty(), 0.4);
+  for (int i = 0; i < 16; ++i) {
+    EXPECT_EQ(a.result().samples(i).metrics().episode_return(),
+              b.result().samples(i).metrics().episode_return());
+    for (int j = 0; j < 9; ++j) {
+      const double f = a.result().samples(i).aero_scale(j);
+      EXPECT_EQ(f, b.result().samples(i).aero_scale(j));
+      EXPECT_GE(f, 0.6);
+      EXPECT_LE(f, 1.4);
+    }
+  }
+  EXPECT_NE(a.result().samples(0).aero_scale(0), c.result().samples(0).aero_scale(0));
+  // The default scenario: SPEC's robustness case.
+  EXPECT_EQ(a.result().samples(0).options().h0_m(), 10000.0);
+  EXPECT_EQ(a.result().samples(0).options().mach0(), 3.0);
+}
+
 TEST_F(EvalServiceTest, BadInputNamesTheField) {
   struct Case {
     std::function<void(v1::EvaluateRequest*)> edit;
