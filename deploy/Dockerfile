@@ -4,6 +4,9 @@
 #
 # Default command: an env server on 0.0.0.0:50051. The same image runs the
 # eval server and the trainer (see deploy/compose.yaml, deploy/k8s/).
+# Data in /usr/local/share/aeropilot: configs/*.yaml (trainer) and
+# baseline_gains.csv (eval server: --baseline-table; the compiled-in default
+# points into the build tree, which the runtime image does not have).
 # Needs a local debian:bookworm-slim; deploy/build-base-image.sh makes one when
 # no registry is reachable.
 
@@ -24,7 +27,7 @@ ARG AEROPILOT_MARCH=x86-64-v2
 ARG AEROPILOT_BUILD_TESTS=OFF
 ARG JOBS=2
 # The programs the image ships (CMake target = binary name).
-ARG AEROPILOT_PROGRAMS="aeropilot-env-server aeropilot-eval-server aeropilot-train aeropilot-health-probe aeropilot-env-stats"
+ARG AEROPILOT_PROGRAMS="aeropilot-env-server aeropilot-eval-server aeropilot-train aeropilot-policy-eval aeropilot-health-probe aeropilot-env-stats aeropilot-evaluate"
 WORKDIR /src
 COPY . /src
 RUN cmake -S /src -B /build -DCMAKE_BUILD_TYPE=Release \
@@ -34,7 +37,9 @@ RUN cmake -S /src -B /build -DCMAKE_BUILD_TYPE=Release \
  && mkdir -p /out/bin \
  && for p in ${AEROPILOT_PROGRAMS}; do cp /build/bin/$p /out/bin/; done \
  && strip /out/bin/* \
- && mkdir -p /out/share && cp -r /src/trainer/configs /out/share/configs
+ && mkdir -p /out/share \
+ && cp -r /src/trainer/configs /out/share/configs \
+ && cp /src/server/eval/data/baseline_gains.csv /out/share/
 
 # ---- runtime stage: shared libraries only ------------------------------------
 FROM debian:bookworm-slim AS runtime

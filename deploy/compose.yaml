@@ -34,9 +34,12 @@ services:
 
   eval-server:
     <<: *image
-    command: ["aeropilot-eval-server", "--address", "0.0.0.0:50051"]
+    command: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
+              "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
+              "--allow-checkpoint-paths"]
     stop_grace_period: 15s
-    # Reads trainer checkpoints by path (Policy.checkpoint_path) from the runs volume.
+    # Can read trainer checkpoints by path (Policy.checkpoint_path) from the
+    # runs volume, read-only; clients may also send the bytes.
     volumes:
       - runs:/var/lib/aeropilot/runs:ro
     ports:
@@ -52,9 +55,10 @@ services:
   trainer:
     <<: *image
     command: ["aeropilot-train",
-              "--config", "/usr/local/share/aeropilot/configs/${TRAIN_CONFIG:-paper}.yaml",
+              "--config", "/usr/local/share/aeropilot/configs/${TRAIN_CONFIG:-aeropilot}.yaml",
               "--target", "dns:///env-server:50051",
               "--workers-per-target", "${TRAIN_WORKERS:-6}",
+              "--episodes-per-worker", "${TRAIN_EPISODES_PER_WORKER:-16}",
               "--episodes", "${TRAIN_EPISODES:-1000}",
               "--seed", "${TRAIN_SEED:-1}",
               "--out", "/var/lib/aeropilot/runs/${RUN_NAME:-compose}"]

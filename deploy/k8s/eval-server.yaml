@@ -37,7 +37,9 @@ spec:
         - name: eval-server
           image: aeropilot:latest
           imagePullPolicy: IfNotPresent
-          args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051"]
+          args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
+                 "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
+                 "--allow-checkpoint-paths"]
           ports:
             - name: grpc
               containerPort: 50051

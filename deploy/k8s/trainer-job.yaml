@@ -25,11 +25,11 @@ spec:
           image: aeropilot:latest
           imagePullPolicy: IfNotPresent
           args: ["aeropilot-train",
-                 "--config", "/usr/local/share/aeropilot/configs/paper.yaml",
+                 "--config", "/usr/local/share/aeropilot/configs/aeropilot.yaml",
                  "--target", "dns:///env-server:50051",
                  "--workers-per-target", "6",
                  "--seed", "1",
-                 "--out", "/var/lib/aeropilot/runs/k8s-paper-seed1"]
+                 "--out", "/var/lib/aeropilot/runs/k8s-aeropilot-seed1"]
           resources:
             requests: {cpu: "1", memory: 1Gi}
             limits: {memory: 4Gi}

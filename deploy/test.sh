@@ -1,0 +1,219 @@
+#!/usr/bin/env bash
+# Deployment test (CI): the real image, the real compose stack, a real
+# training spread over several env-server replicas.
+#
+#  0. Checks deploy/k8s/ offline (check_manifests.py).
+#  1. Docker: installs Debian's docker.io/docker-compose/debootstrap if missing
+#     (root only), starts dockerd if no engine answers.
+#  2. Base image: builds debian:bookworm-slim locally when it is missing
+#     (deploy/build-base-image.sh; no registry is needed).
+#  3. Builds the aeropilot image (deploy/Dockerfile) through compose.
+#  4. Brings up REPLICAS env servers and the eval server, waits until Docker
+#     reports every container healthy (grpc.health.v1 HEALTHCHECK), checks
+#     each replica's own EnvService.Stats counters start at zero.
+#  5. Runs a short training against dns:///env-server:50051 (round_robin).
+#  6. Checks from the servers' counters that every replica served episodes,
+#     and the trainer's summary that the run completed.
+#  7. Evaluates the trained actor with the eval server.
+#  8. Tears everything down (also on failure or Ctrl-C) and stops dockerd if
+#     this script started it.
+#
+# Usage: deploy/test.sh            (from anywhere; exit 0 = pass)
+# Env:   REPLICAS (3), TRAIN_EPISODES (48), TRAIN_WORKERS (6),
+#        TRAIN_EPISODES_PER_WORKER (2), TRAIN_CONFIG (aeropilot), PROJECT
+#        (aeropilot-test). The image is kept afterwards: it is the build cache.
+# The whole script is one brace group: bash parses it completely before
+# running, so editing this file during a run cannot break that run.
+{
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+REPLICAS=${REPLICAS:-3}
+PROJECT=${PROJECT:-aeropilot-test}
+RUN_NAME=${RUN_NAME:-deploy-test}
+export AEROPILOT_IMAGE=${AEROPILOT_IMAGE:-aeropilot:latest}
+export TRAIN_EPISODES=${TRAIN_EPISODES:-48}
+export TRAIN_WORKERS=${TRAIN_WORKERS:-6}
+export TRAIN_SEED=${TRAIN_SEED:-1}
+export TRAIN_CONFIG=${TRAIN_CONFIG:-aeropilot}
+# Few episodes in flight per stream, so every stream (and replica) gets work.
+export TRAIN_EPISODES_PER_WORKER=${TRAIN_EPISODES_PER_WORKER:-2}
+export RUN_NAME
+export EVAL_PORT=${EVAL_PORT:-0}  # 0: Docker picks a free loopback port
+# The legacy builder honours the root .dockerignore and needs no buildx plugin.
+export DOCKER_BUILDKIT=0 COMPOSE_DOCKER_CLI_BUILD=0
+
+WORK=$(mktemp -d /tmp/aeropilot-deploy-test.XXXXXX)
+COMPOSE=(docker-compose --ansi never -f deploy/compose.yaml -p "$PROJECT")
+STARTED_DOCKERD_PID=""
+STEP="start"
+T0=$SECONDS
+
+log() { printf '[deploy/test %4ds] %s\n' $((SECONDS - T0)) "$*" >&2; }
+fail() { log "FAIL ($STEP): $*"; exit 1; }
+
+teardown() {
+  local rc=$?
+  set +e
+  if [[ $rc -ne 0 ]] && docker info >/dev/null 2>&1; then
+    log "failed with status $rc in step '$STEP'; last server logs:"
+    "${COMPOSE[@]}" logs --tail 40 >&2 2>/dev/null
+  fi
+  if docker info >/dev/null 2>&1; then
+    log "teardown: compose down"
+    timeout 120 "${COMPOSE[@]}" down --volumes --remove-orphans --timeout 20 >/dev/null 2>&1
+  fi
+  if [[ -n $STARTED_DOCKERD_PID ]]; then
+    log "teardown: stopping the dockerd this script started (pid $STARTED_DOCKERD_PID)"
+    kill -TERM "$STARTED_DOCKERD_PID" 2>/dev/null
+    for _ in $(seq 30); do kill -0 "$STARTED_DOCKERD_PID" 2>/dev/null || break; sleep 1; done
+  fi
+  rm -rf -- "$WORK"
+  if [[ $rc -eq 0 ]]; then log "PASS"; fi
+  exit $rc
+}
+trap teardown EXIT
+trap 'exit 130' INT TERM
+
+# ---- 0. Kubernetes manifests (offline: kubectl needs a cluster) ---------------
+STEP="k8s manifests"
+/usr/bin/python3 deploy/k8s/check_manifests.py deploy/k8s >&2 || fail "deploy/k8s is inconsistent"
+
+# ---- 1. Docker ---------------------------------------------------------------
+STEP="docker"
+missing=()
+command -v docker >/dev/null || missing+=(docker.io)
+command -v dockerd >/dev/null || missing+=(docker.io)
+command -v docker-compose >/dev/null || missing+=(docker-compose)
+command -v debootstrap >/dev/null || missing+=(debootstrap)
+if ((${#missing[@]})); then
+  [[ $(id -u) -eq 0 ]] || fail "missing ${missing[*]} (apt-get install them, or run as root)"
+  log "installing ${missing[*]}"
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${missing[@]}" >/dev/null ||
+    { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${missing[@]}" >/dev/null; }
+fi
+if ! docker info >/dev/null 2>&1; then
+  [[ $(id -u) -eq 0 ]] || fail "no Docker engine answers and starting dockerd needs root"
+  log "starting dockerd (log: /tmp/aeropilot-dockerd.log)"
+  dockerd >/tmp/aeropilot-dockerd.log 2>&1 &
+  STARTED_DOCKERD_PID=$!
+  for _ in $(seq 60); do docker info >/dev/null 2>&1 && break; sleep 1; done
+  docker info >/dev/null 2>&1 || fail "dockerd did not come up in 60 s (see /tmp/aeropilot-dockerd.log)"
+fi
+log "engine $(docker info --format '{{.ServerVersion}} storage={{.Driver}} cgroup={{.CgroupVersion}}')"
+
+# A previous run killed hard may have left its stack behind.
+timeout 120 "${COMPOSE[@]}" down --volumes --remove-orphans --timeout 5 >/dev/null 2>&1 || true
+
+# ---- 2. Base image -----------------------------------------------------------
+STEP="base image"
+timeout 1200 deploy/build-base-image.sh || fail "could not build debian:bookworm-slim"
+
+# ---- 3. Image ------------------------------------------------------------------
+STEP="image build"
+log "building $AEROPILOT_IMAGE (first build compiles the project: several minutes)"
+timeout 2400 "${COMPOSE[@]}" build env-server >"$WORK/build.log" 2>&1 ||
+  { tail -40 "$WORK/build.log" >&2; fail "image build failed"; }
+docker image inspect "$AEROPILOT_IMAGE" --format 'image {{.Id}} {{.Size}} bytes' | sed 's/^/    /' >&2
+
+# ---- 4. Stack ------------------------------------------------------------------
+STEP="stack up"
+log "up: $REPLICAS env-server replicas + eval-server"
+timeout 180 "${COMPOSE[@]}" up -d --no-build --scale env-server="$REPLICAS" env-server eval-server \
+  >"$WORK/up.log" 2>&1 || { cat "$WORK/up.log" >&2; fail "compose up failed"; }
+
+wait_healthy() {
+  local deadline=$((SECONDS + $1)) ids status unhealthy
+  ids=$("${COMPOSE[@]}" ps -q env-server eval-server)
+  [[ $(wc -w <<<"$ids") -eq $((REPLICAS + 1)) ]] ||
+    fail "expected $((REPLICAS + 1)) containers, compose lists: $ids"
+  while :; do
+    unhealthy=0
+    for id in $ids; do
+      status=$(docker inspect --format '{{.State.Health.Status}}' "$id")
+      [[ $status == healthy ]] || unhealthy=$((unhealthy + 1))
+      [[ $status == unhealthy ]] && fail "container $id is unhealthy: $(docker inspect --format '{{json .State.Health.Log}}' "$id")"
+    done
+    ((unhealthy == 0)) && return 0
+    ((SECONDS < deadline)) || fail "$unhealthy container(s) not healthy after $1 s"
+    sleep 1
+  done
+}
+wait_healthy 90
+log "all $((REPLICAS + 1)) containers healthy (grpc.health.v1)"
+
+# Every replica's own counters, read inside the compose network by name.
+replica_stats() {
+  timeout 90 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
+    aeropilot-env-stats --host env-server --port 50051 --expect "$REPLICAS" --wait-s 30
+}
+STEP="stats before"
+replica_stats >"$WORK/stats-before.json" || fail "Stats of the replicas: $(cat "$WORK/stats-before.json")"
+/usr/bin/python3 - "$WORK/stats-before.json" "$REPLICAS" <<'EOF' || fail "replicas not fresh"
+import json, sys
+stats, n = json.load(open(sys.argv[1])), int(sys.argv[2])
+ids = {s["server_id"] for s in stats}
+assert len(stats) == n, f"{len(stats)} replicas answer, expected {n}"
+assert len(ids) == n, f"server_id not distinct: {sorted(ids)}"
+busy = [s for s in stats if s["episodes_created"] != 0]
+assert not busy, f"replicas already served episodes before the training: {busy}"
+print(f"    {n} replicas, fresh: {sorted(ids)}", file=sys.stderr)
+EOF
+
+# ---- 5. Training ---------------------------------------------------------------
+STEP="training"
+log "training: $TRAIN_EPISODES episodes, $TRAIN_WORKERS Session streams -> dns:///env-server:50051"
+timeout 600 "${COMPOSE[@]}" run --rm --no-deps -T trainer >"$WORK/train.log" 2>&1 ||
+  { tail -30 "$WORK/train.log" >&2; fail "aeropilot-train failed"; }
+tail -2 "$WORK/train.log" | sed 's/^/    /' >&2
+
+# ---- 6. Every replica served ---------------------------------------------------
+STEP="stats after"
+replica_stats >"$WORK/stats-after.json" || fail "Stats of the replicas: $(cat "$WORK/stats-after.json")"
+timeout 60 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
+  cat "/var/lib/aeropilot/runs/$RUN_NAME/summary.json" >"$WORK/summary.json" ||
+  fail "no summary.json in the runs volume"
+/usr/bin/python3 - "$WORK/stats-after.json" "$WORK/summary.json" "$REPLICAS" <<'EOF' || fail "load was not spread"
+import json, sys
+stats, summary, n = json.load(open(sys.argv[1])), json.load(open(sys.argv[2])), int(sys.argv[3])
+assert len(stats) == n, f"{len(stats)} replicas answer, expected {n}"
+for s in stats:
+    print(f"    {s['server_id']} ({s['address']}): {s['episodes_created']} episodes created, "
+          f"{s['env_steps']} env steps, {s['sessions_opened']} sessions", file=sys.stderr)
+idle = [s["server_id"] for s in stats if s["episodes_created"] == 0 or s["env_steps"] == 0]
+assert not idle, f"replicas that served no episodes: {idle}"
+assert summary["stop_reason"] == "completed", f"trainer stopped: {summary['stop_reason']}: {summary.get('message')}"
+assert summary["episodes"] >= summary["episodes_requested"], summary
+served = sum(s["env_steps"] for s in stats)
+assert served >= summary["env_steps"], f"servers counted {served} steps, trainer {summary['env_steps']}"
+print(f"    trainer: {summary['episodes']} episodes, {summary['env_steps']} env steps, "
+      f"{summary['env_steps_per_s']:.0f} steps/s, best return {summary['best_return']}", file=sys.stderr)
+EOF
+
+# ---- 7. Evaluation -------------------------------------------------------------
+STEP="evaluation"
+# The trained actor, read from the runs volume and sent as bytes to the eval
+# server by its service name; the shipped baseline on the same starts as a
+# check that the server's numbers are sane (SPEC: median about -27, most
+# starts stable).
+timeout 120 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
+  aeropilot-evaluate --address eval-server:50051 --count 20 --seed 1000000 --timeout-s 100 \
+  --checkpoint "/var/lib/aeropilot/runs/$RUN_NAME/best_actor.apck" >"$WORK/eval-trained.json" ||
+  fail "evaluating the trained actor: $(cat "$WORK/eval-trained.json")"
+timeout 120 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
+  aeropilot-evaluate --address eval-server:50051 --count 20 --seed 1000000 --timeout-s 100 \
+  --baseline --min-fraction-stable 0.8 >"$WORK/eval-baseline.json" ||
+  fail "evaluating the baseline: $(cat "$WORK/eval-baseline.json")"
+/usr/bin/python3 - "$WORK/eval-trained.json" "$WORK/eval-baseline.json" <<'EOF' || fail "evaluation results"
+import json, sys
+trained, baseline = (json.load(open(p)) for p in sys.argv[1:3])
+for name, r in (("trained actor", trained), ("baseline", baseline)):
+    assert r["episodes"] == 20, r
+    print(f"    {name}: {r['episodes']} starts, {100 * r['fraction_stable']:.0f} % stable, "
+          f"median return {r['median_return']}", file=sys.stderr)
+assert baseline["median_return"] is not None and baseline["median_return"] > -100, baseline
+EOF
+
+STEP="done"
+exit 0
+}
