@@ -4,9 +4,14 @@
 //   16, 256 and 4096 episodes, Session streams (batched, 1 and 2 streams).
 // Prints a table and the ratio of the best gRPC path to in-process stepping.
 //
-//   env_grpc_bench [--seconds S] [--target HOST:PORT] [--threads N] [--json FILE]
+//   env_grpc_bench [--seconds S] [--rounds R] [--target HOST:PORT] [--threads N]
+//                  [--json FILE] [--only SUBSTRING]
 // Without --target the server runs in this process on a loopback port (its
-// threads and the client's share the machine, as on one host).
+// threads and the client's share the machine, as on one host). Every case
+// runs once per round, rounds interleave all cases, and the best round of
+// each case is reported (robust to other load on the machine). "cpu us/step"
+// is this process's CPU time (client and in-process server) per env-step.
+// --only runs the in-process cases and the gRPC cases whose name contains it.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -19,6 +24,9 @@
 #include <thread>
 #include <vector>
 
+#include <sys/resource.h>
+
+#include <google/protobuf/arena.h>
 #include <grpcpp/grpcpp.h>
 
 #include "aeropilot/v1/env.grpc.pb.h"
@@ -38,8 +46,16 @@ constexpr int kEpisodeSteps = 200;
 struct Figure {
   std::string name;
   double steps_per_s = 0;
+  double cpu_us_per_step = 0;
   double p50_us = -1, p99_us = -1, mean_us = -1;  // per call, where measured
 };
+
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
+         u.ru_stime.tv_usec * 1e-6;
+}
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
@@ -97,7 +113,7 @@ Figure InProcessPool(double seconds, int workers) {
   std::vector<sim::Episode> eps(n);
   for (int i = 0; i < n; ++i) eps[i].Reset(ConfigFor(i));
   env::ThreadPool pool(workers);
-  Figure f{"in-process, " + std::to_string(workers + 1) + " threads"};
+  Figure f{"in-process, pool"};
   f.steps_per_s = StepsPerSecond(seconds, [&] {
     pool.ParallelFor(n, 32, [&](size_t b, size_t e) {
       for (size_t i = b; i < e; ++i) {
@@ -201,6 +217,10 @@ Figure SessionBatch(v1::EnvService::Stub& stub, int streams, int n, double secon
       ++ready;
       while (ready.load() < streams) std::this_thread::yield();
       int k = 0;
+      google::protobuf::ArenaOptions options;
+      options.start_block_size = 16 << 10;
+      options.max_block_size = 1 << 20;
+      google::protobuf::Arena arena(options);
       rates[s] = StepsPerSecond(
           seconds,
           [&] {
@@ -211,11 +231,15 @@ Figure SessionBatch(v1::EnvService::Stub& stub, int streams, int n, double secon
               stream->Read(&resp);
             }
             step.set_request_id(++rid);
-            if (!stream->Write(step) || !stream->Read(&resp) || !resp.has_step()) {
-              std::fprintf(stderr, "Session step failed: %s\n", resp.error().message().c_str());
+            // The response on an arena reset per message: parsing 4,096
+            // results then costs a few block allocations, not thousands.
+            arena.Reset();
+            auto* r = google::protobuf::Arena::CreateMessage<v1::SessionResponse>(&arena);
+            if (!stream->Write(step) || !stream->Read(r) || !r->has_step()) {
+              std::fprintf(stderr, "Session step failed: %s\n", r->error().message().c_str());
               return int64_t{0};
             }
-            return static_cast<int64_t>(resp.step().results_size());
+            return static_cast<int64_t>(r->step().results_size());
           },
           n == 1 ? &us[s] : nullptr);
       stream->WritesDone();
@@ -237,7 +261,8 @@ Figure SessionBatch(v1::EnvService::Stub& stub, int streams, int n, double secon
 }
 
 void Print(const Figure& f) {
-  std::printf("%-34s %14.0f %10.3f", f.name.c_str(), f.steps_per_s, 1e6 / f.steps_per_s);
+  std::printf("%-28s %12.0f %9.3f %9.3f", f.name.c_str(), f.steps_per_s, 1e6 / f.steps_per_s,
+              f.cpu_us_per_step);
   if (f.p50_us >= 0) {
     std::printf("   p50 %7.1f us  p99 %7.1f us  mean %7.1f us", f.p50_us, f.p99_us, f.mean_us);
   }
@@ -252,6 +277,8 @@ int main(int argc, char** argv) {
   std::string target;
   std::string json_path;
   int threads = 0;
+  int rounds = 3;
+  std::string only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
@@ -259,13 +286,15 @@ int main(int argc, char** argv) {
     else if (a == "--target") target = next();
     else if (a == "--threads") threads = std::stoi(next());
     else if (a == "--json") json_path = next();
+    else if (a == "--only") only = next();
+    else if (a == "--rounds") rounds = std::max(1, std::stoi(next()));
     else {
-      std::fprintf(stderr, "usage: %s [--seconds S] [--target HOST:PORT] [--threads N] "
-                   "[--json FILE]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--seconds S] [--rounds R] [--target HOST:PORT] "
+                   "[--threads N] [--json FILE] [--only SUBSTRING]\n", argv[0]);
       return 2;
     }
   }
-  env::ConfigureMalloc();
+  env::ConfigureProcess();
   std::unique_ptr<env::EnvServer> server;
   if (target.empty()) {
     env::EnvServerConfig config;
@@ -287,42 +316,84 @@ int main(int argc, char** argv) {
   const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const int workers = threads > 0 ? threads : std::max(hw - 1, 1);
 
-  std::printf("env_grpc_bench: target %s%s, %d hardware threads, %.1f s per case, 5 substeps\n",
-              target.c_str(), server ? " (in-process server)" : "", hw, seconds);
-  std::printf("%-34s %14s %10s\n", "case", "env-steps/s", "us/step");
-  std::vector<Figure> figures;
-  const auto run = [&](Figure f) {
-    Print(f);
-    figures.push_back(f);
-    return f;
+  std::printf("env_grpc_bench: target %s%s, %d hardware threads, %d worker threads, "
+              "%.1f s per case, best of %d rounds, 5 substeps\n",
+              target.c_str(), server ? " (in-process server)" : "", hw, workers, seconds, rounds);
+
+  struct Case {
+    std::string name;
+    std::function<Figure()> run;
   };
-  const Figure single = run(InProcessSingle(seconds));
-  const Figure pool = run(InProcessPool(seconds, workers));
-  // Warm up the channel.
-  UnaryBatch(*stub, 1, 0.2, false);
-  run(UnaryBatch(*stub, 1, seconds, true));
-  for (int n : {16, 256, 4096}) run(UnaryBatch(*stub, n, seconds, false));
-  run(SessionBatch(*stub, 1, 1, seconds));
-  run(SessionBatch(*stub, 1, 256, seconds));
-  run(SessionBatch(*stub, 1, 4096, seconds));
-  run(SessionBatch(*stub, 2, 2048, seconds));
-  run(SessionBatch(*stub, 2, 4096, seconds));
+  std::vector<Case> cases = {
+      {"in-process, 1 thread", [&] { return InProcessSingle(seconds); }},
+      {"in-process, pool", [&] { return InProcessPool(seconds, workers); }},
+      {"unary Step, 1 episode", [&] { return UnaryBatch(*stub, 1, seconds, true); }},
+  };
+  for (int n : {1, 16, 256, 4096}) {
+    cases.push_back({"unary Step batch " + std::to_string(n),
+                     [&, n] { return UnaryBatch(*stub, n, seconds, false); }});
+  }
+  for (auto [streams, n] : std::vector<std::pair<int, int>>{{1, 1}, {1, 256}, {1, 4096},
+                                                             {2, 2048}, {2, 4096}}) {
+    cases.push_back({"Session " + std::to_string(streams) +
+                         (streams > 1 ? " streams x " : " stream x ") + std::to_string(n),
+                     [&, streams, n] { return SessionBatch(*stub, streams, n, seconds); }});
+  }
+  std::erase_if(cases, [&](const Case& c) {
+    return !only.empty() && c.name.rfind("in-process", 0) != 0 &&
+           c.name.find(only) == std::string::npos;
+  });
+
+  UnaryBatch(*stub, 1, 0.2, false);  // warm the channel up
+  std::vector<Figure> figures(cases.size());
+  for (int round = 0; round < rounds; ++round) {
+    for (size_t i = 0; i < cases.size(); ++i) {
+      const double cpu0 = ProcessCpuSeconds();
+      const auto t0 = Clock::now();
+      Figure f = cases[i].run();
+      const double steps = f.steps_per_s * Seconds(Clock::now() - t0);
+      f.cpu_us_per_step = steps > 0 ? (ProcessCpuSeconds() - cpu0) / steps * 1e6 : 0;
+      f.name = cases[i].name;
+      if (f.steps_per_s > figures[i].steps_per_s) {
+        // Keep the best round's throughput; latency from the best p50.
+        const Figure old = figures[i];
+        figures[i] = f;
+        if (old.p50_us >= 0 && old.p50_us < f.p50_us) {
+          figures[i].p50_us = old.p50_us;
+          figures[i].p99_us = old.p99_us;
+          figures[i].mean_us = old.mean_us;
+        }
+      } else if (f.p50_us >= 0 && f.p50_us < figures[i].p50_us) {
+        figures[i].p50_us = f.p50_us;
+        figures[i].p99_us = f.p99_us;
+        figures[i].mean_us = f.mean_us;
+      }
+    }
+    std::fprintf(stderr, "round %d of %d done\n", round + 1, rounds);
+  }
+  std::printf("%-28s %12s %9s %9s\n", "case", "env-steps/s", "us/step", "cpu us/step");
+  for (const auto& f : figures) Print(f);
+  const Figure single = figures[0];
+  const Figure pool = figures[1];
+  if (figures.size() < 3) return 0;
 
   const Figure* best = nullptr;
   for (size_t i = 2; i < figures.size(); ++i) {
     if (!best || figures[i].steps_per_s > best->steps_per_s) best = &figures[i];
   }
   std::printf("best gRPC path: %s, %.0f env-steps/s = %.0f %% of in-process 1 thread, "
-              "%.0f %% of in-process %d threads\n",
+              "%.0f %% of in-process over the pool (%d threads)\n",
               best->name.c_str(), best->steps_per_s, 100 * best->steps_per_s / single.steps_per_s,
               100 * best->steps_per_s / pool.steps_per_s, workers + 1);
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     out << "{\n  \"target\": \"" << target << "\",\n  \"seconds\": " << seconds
+        << ",\n  \"rounds\": " << rounds << ",\n  \"workers\": " << workers
         << ",\n  \"hardware_threads\": " << hw << ",\n  \"cases\": [\n";
     for (size_t i = 0; i < figures.size(); ++i) {
       const auto& f = figures[i];
-      out << "    {\"name\": \"" << f.name << "\", \"steps_per_s\": " << f.steps_per_s;
+      out << "    {\"name\": \"" << f.name << "\", \"steps_per_s\": " << f.steps_per_s
+          << ", \"cpu_us_per_step\": " << f.cpu_us_per_step;
       if (f.p50_us >= 0) {
         out << ", \"p50_us\": " << f.p50_us << ", \"p99_us\": " << f.p99_us
             << ", \"mean_us\": " << f.mean_us;

@@ -11,7 +11,10 @@ target_include_directories(aeropilot_env PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(aeropilot_env PRIVATE AEROPILOT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(aeropilot_env PUBLIC
   aeropilot_sim aeropilot_proto gRPC::grpc++ gRPC::grpc++_reflection spdlog::spdlog
-  Threads::Threads)
+  absl::synchronization Threads::Threads)
+
+# TLS / mTLS / bearer-token credentials (server/common).
+target_link_libraries(aeropilot_env PUBLIC aeropilot_server_common)
 
 add_executable(aeropilot-env-server main.cc)
 target_link_libraries(aeropilot-env-server PRIVATE aeropilot_env CLI11::CLI11)

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string>
 
+#include "server/common/server_security.h"
+
 namespace aeropilot::env {
 
 struct EnvLimits {
@@ -28,6 +30,8 @@ struct EnvServerConfig {
   // their streams (and episodes) freed.
   int keepalive_time_ms = 30000;
   int keepalive_timeout_ms = 10000;
+  // TLS / mTLS / bearer token (docs/security.md); default plaintext, no token.
+  common::ServerSecurityOptions security;
 };
 
 // Returns an empty string if the settings are usable, else what is wrong.

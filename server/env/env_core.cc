@@ -12,6 +12,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/env/convert.h"
+#include "server/sim/action_space.h"
 #include "server/sim/options.h"
 
 namespace aeropilot::env {
@@ -76,6 +77,17 @@ std::pair<int, int> FindDuplicate(std::vector<std::pair<EpisodeId, int>>& ids) {
     }
   }
   return dup;
+}
+
+// A cheap pre-check on the hot path: the right length and finite entries
+// certainly pass sim::ValidateAction (the one definition of a valid action,
+// which builds its message with a stream and is called for anything else).
+bool PlainlyValidAction(sim::ActionMode mode, std::span<const double> action) {
+  if (action.size() != sim::ActionSpace(mode).size()) return false;
+  for (double a : action) {
+    if (!std::isfinite(a)) return false;
+  }
+  return true;
 }
 
 uint64_t SplitMix64(uint64_t x) {
@@ -244,11 +256,12 @@ grpc::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
                       config_.limits.idle_expiry_s);
     }
     const sim::Episode& episode = slot.episode;
-    std::string why = sim::ValidateAction(
-        episode.config().action_mode,
-        std::span<const double>(item.action().data(), item.action().size()),
-        Field("steps", i, "action"));
-    if (!why.empty()) return Invalid(std::move(why));
+    const std::span<const double> action(item.action().data(), item.action().size());
+    if (!PlainlyValidAction(episode.config().action_mode, action)) {
+      std::string why = sim::ValidateAction(episode.config().action_mode, action,
+                                            Field("steps", i, "action"));
+      if (!why.empty()) return Invalid(std::move(why));
+    }
     if (episode.done()) {
       const bool truncated = episode.step() >= episode.config().max_steps;
       return grpc::Status(

@@ -1,11 +1,14 @@
 #include "server/env/env_server.h"
 
+#include "server/common/server_security.h"
+
 #include <malloc.h>
 
 #include <algorithm>
 #include <cmath>
 #include <thread>
 
+#include <absl/synchronization/mutex.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
@@ -14,7 +17,8 @@
 
 namespace aeropilot::env {
 
-void ConfigureMalloc() {
+void ConfigureProcess() {
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   // 32 MiB is glibc's largest mmap threshold on 64-bit (DEFAULT_MMAP_THRESHOLD_MAX).
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 128 << 20);
@@ -75,13 +79,21 @@ bool EnvServer::Start(std::string* error) {
   int requested_port = 0;
   ParseAddress(config_.address, &host, &requested_port);
 
+  std::string security_error;
+  const auto credentials =
+      common::MakeServerCredentials(config_.security, config_.address, &security_error);
+  if (!credentials) {
+    *error = security_error;
+    return false;
+  }
+
   core_ = std::make_unique<EnvCore>(config_);
   service_ = std::make_unique<EnvServiceImpl>(core_.get());
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config_.address, grpc::InsecureServerCredentials(), &port_);
+  builder.AddListeningPort(config_.address, credentials, &port_);
   builder.RegisterService(service_.get());
   const int max_bytes = static_cast<int>(config_.limits.max_message_bytes);
   builder.SetMaxReceiveMessageSize(max_bytes);

@@ -16,11 +16,14 @@
 
 namespace aeropilot::env {
 
-// Tunes glibc malloc for large protobuf messages: a fixed mmap threshold and a
-// high trim threshold keep megabyte request/response buffers in the heap
-// instead of an mmap/munmap (and page faults) per message, and a bounded arena
-// count keeps memory from fanning out over gRPC's threads. Call once, early.
-void ConfigureMalloc();
+// Process-wide tuning for the server, called once at start before any thread:
+// - glibc malloc (mallopt): a fixed mmap threshold and a high trim threshold
+//   keep megabyte request/response buffers in the heap instead of an
+//   mmap/munmap (and page faults) per message, and a bounded arena count
+//   keeps memory from fanning out over gRPC's threads;
+// - abseil's mutex deadlock detection (on in Debian's build, ~2 % of a unary
+//   call in gRPC's own locks) is turned off.
+void ConfigureProcess();
 
 // Splits "HOST:PORT" (HOST may be a name, an IPv4 address or [IPv6]); false
 // if the form is wrong or the port is not in [0, 65535].

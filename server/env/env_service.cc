@@ -24,17 +24,31 @@ void LogRejected(const char* rpc, const grpc::Status& status) {
   }
 }
 
+// A response on its own arena, reused for the next response once written.
+struct Outgoing {
+  Outgoing() : arena(MessageArenaOptions()) { Renew(); }
+  void Renew() {
+    arena.Reset();
+    message = google::protobuf::Arena::CreateMessage<v1::SessionResponse>(&arena);
+  }
+  google::protobuf::Arena arena;
+  v1::SessionResponse* message = nullptr;
+};
+
 // One Session stream. Messages are processed one at a time in arrival order
 // (a read is started only after the previous message was answered), so the
 // stream's Caller needs no lock; responses queue up and are written in order
 // while the next message is read and processed. The queue is bounded: reading
-// pauses while kMaxQueued responses wait for the client.
+// pauses while kMaxQueued responses wait for the client. Requests and
+// responses live on arenas that are reset per message.
 class SessionReactor final
     : public grpc::ServerBidiReactor<v1::SessionRequest, v1::SessionResponse> {
  public:
-  explicit SessionReactor(EnvCore* core) : core_(core) {
+  explicit SessionReactor(EnvCore* core)
+      : core_(core), request_arena_(MessageArenaOptions()) {
     core_->OpenSession(&caller_);
-    StartRead(&request_);
+    NewRequest();
+    StartRead(request_);
   }
 
   void OnReadDone(bool ok) override {
@@ -44,8 +58,9 @@ class SessionReactor final
       MaybeFinishLocked();
       return;
     }
-    std::unique_ptr<v1::SessionResponse> response = TakeResponse();
-    AnswerSessionRequest(*core_, caller_, request_, response.get());
+    std::unique_ptr<Outgoing> response = TakeResponse();
+    AnswerSessionRequest(*core_, caller_, *request_, response->message);
+    NewRequest();  // frees the answered request's memory
     std::lock_guard<std::mutex> lock(mu_);
     if (write_failed_) {
       // The client went away while this was processed: answer nothing more.
@@ -56,10 +71,10 @@ class SessionReactor final
     queue_.push_back(std::move(response));
     if (!writing_) {
       writing_ = true;
-      StartWrite(queue_.front().get());
+      StartWrite(queue_.front()->message);
     }
     if (queue_.size() < kMaxQueued) {
-      StartRead(&request_);
+      StartRead(request_);
     } else {
       read_paused_ = true;
     }
@@ -84,11 +99,11 @@ class SessionReactor final
     }
     if (!queue_.empty()) {
       writing_ = true;
-      StartWrite(queue_.front().get());
+      StartWrite(queue_.front()->message);
     }
     if (read_paused_ && queue_.size() < kMaxQueued) {
       read_paused_ = false;
-      StartRead(&request_);
+      StartRead(request_);
     }
     MaybeFinishLocked();
   }
@@ -122,28 +137,34 @@ class SessionReactor final
                          : grpc::Status::OK);
   }
 
-  std::unique_ptr<v1::SessionResponse> TakeResponse() {
+  void NewRequest() {
+    request_arena_.Reset();
+    request_ = google::protobuf::Arena::CreateMessage<v1::SessionRequest>(&request_arena_);
+  }
+
+  std::unique_ptr<Outgoing> TakeResponse() {
     std::lock_guard<std::mutex> lock(mu_);
-    if (spare_.empty()) return std::make_unique<v1::SessionResponse>();
+    if (spare_.empty()) return std::make_unique<Outgoing>();
     auto r = std::move(spare_.back());
     spare_.pop_back();
     return r;
   }
 
-  // Keeps written responses to reuse their memory (Clear keeps capacity).
-  void Recycle(std::unique_ptr<v1::SessionResponse> r) {
-    if (spare_.size() < kMaxQueued) {
-      r->Clear();
+  // Keeps a few written responses' arenas for reuse.
+  void Recycle(std::unique_ptr<Outgoing> r) {
+    if (spare_.size() < 2) {
+      r->Renew();
       spare_.push_back(std::move(r));
     }
   }
 
   EnvCore* core_;
   Caller caller_;  // used by the processing of one message at a time
-  v1::SessionRequest request_;
+  google::protobuf::Arena request_arena_;
+  v1::SessionRequest* request_ = nullptr;  // on request_arena_, being read or processed
   std::mutex mu_;
-  std::deque<std::unique_ptr<v1::SessionResponse>> queue_;  // [0] is being written
-  std::vector<std::unique_ptr<v1::SessionResponse>> spare_;
+  std::deque<std::unique_ptr<Outgoing>> queue_;  // [0] is being written
+  std::vector<std::unique_ptr<Outgoing>> spare_;
   bool writing_ = false;
   bool reads_done_ = false;
   bool read_paused_ = false;
@@ -184,7 +205,17 @@ void AnswerSessionRequest(EnvCore& core, Caller& caller, const v1::SessionReques
   }
 }
 
-EnvServiceImpl::EnvServiceImpl(EnvCore* core) : core_(core) {}
+google::protobuf::ArenaOptions MessageArenaOptions() {
+  google::protobuf::ArenaOptions options;
+  options.start_block_size = 16 << 10;
+  options.max_block_size = 1 << 20;
+  return options;
+}
+
+EnvServiceImpl::EnvServiceImpl(EnvCore* core) : core_(core) {
+  SetMessageAllocatorFor_Reset(&reset_allocator_);
+  SetMessageAllocatorFor_Step(&step_allocator_);
+}
 
 grpc::ServerUnaryReactor* EnvServiceImpl::GetSpec(grpc::CallbackServerContext* context,
                                                   const v1::GetSpecRequest*,

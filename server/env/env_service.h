@@ -2,12 +2,39 @@
 // Stats and the bidirectional Session stream, all over one EnvCore.
 #pragma once
 
-#include <atomic>
+#include <google/protobuf/arena.h>
+#include <grpcpp/support/message_allocator.h>
 
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "server/env/env_core.h"
 
 namespace aeropilot::env {
+
+// Arena options for request/response messages: a 4,096-episode Step
+// response is ~0.6 MB in ~8,000 sub-objects; on an arena that is a handful of
+// block allocations instead of thousands of mallocs and frees.
+google::protobuf::ArenaOptions MessageArenaOptions();
+
+// Gives each unary call a request and a response on one protobuf arena,
+// freed as a whole when the call is done.
+template <class Request, class Response>
+class ArenaMessageAllocator final : public grpc::MessageAllocator<Request, Response> {
+ public:
+  grpc::MessageHolder<Request, Response>* AllocateMessages() override { return new Holder; }
+
+ private:
+  class Holder final : public grpc::MessageHolder<Request, Response> {
+   public:
+    Holder() : arena_(MessageArenaOptions()) {
+      this->set_request(google::protobuf::Arena::CreateMessage<Request>(&arena_));
+      this->set_response(google::protobuf::Arena::CreateMessage<Response>(&arena_));
+    }
+    void Release() override { delete this; }
+
+   private:
+    google::protobuf::Arena arena_;
+  };
+};
 
 class EnvServiceImpl final : public v1::EnvService::CallbackService {
  public:
@@ -33,6 +60,8 @@ class EnvServiceImpl final : public v1::EnvService::CallbackService {
 
  private:
   EnvCore* core_;
+  ArenaMessageAllocator<v1::ResetRequest, v1::ResetResponse> reset_allocator_;
+  ArenaMessageAllocator<v1::StepRequest, v1::StepResponse> step_allocator_;
 };
 
 // Answers one Session message into `response` (request_id echoed; an error

@@ -18,6 +18,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "server/common/security_flags.h"
 #include "server/env/env_server.h"
 
 int main(int argc, char** argv) {
@@ -63,6 +64,7 @@ int main(int argc, char** argv) {
                  "Seconds running calls (streams) may take to finish at shutdown")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
+  aeropilot::common::AddServerSecurityFlags(app, &config.security);
   CLI11_PARSE(app, argc, argv);
 
   auto logger = spdlog::stderr_color_mt("env");
@@ -85,7 +87,7 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  aeropilot::env::ConfigureMalloc();
+  aeropilot::env::ConfigureProcess();
   aeropilot::env::EnvServer server(config);
   std::string error;
   if (!server.Start(&error)) {
@@ -97,6 +99,7 @@ int main(int argc, char** argv) {
                server.address(), config.limits.max_episodes,
                config.limits.max_episodes_per_session, config.limits.max_batch,
                config.limits.idle_expiry_s, config.threads);
+  spdlog::info("access: {}", aeropilot::common::DescribeServerSecurity(config.security));
   std::cout << "listening on " << server.address() << std::endl;
 
   int sig = 0;
