@@ -15,7 +15,7 @@ endfunction()
 set(AEROPILOT_REFERENCE_DIR "${PROJECT_SOURCE_DIR}/../shared/reference"
     CACHE PATH "Directory holding cases.json and the reference CSVs")
 
-foreach(dir sim env eval trainer tools python hardening)
+foreach(dir sim env eval trainer tools python hardening deploy)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

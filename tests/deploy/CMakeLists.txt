@@ -1,0 +1,1 @@
+aeropilot_test(deploy_probes_test SOURCES probes_test.cc LIBS aeropilot_deploy_probes aeropilot_env)
