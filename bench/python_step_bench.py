@@ -8,7 +8,9 @@ free loopback port and stops it at the end. Prints Markdown tables:
   - AirframeEnv.step latency (p50, p99, mean) over --steps steps, for the unary and the
     private-Session transports, and the bare generated stub's unary Step for comparison
     (what the wrapper costs on top of gRPC);
-  - VectorAirframeEnv env-steps/s for each --num-envs (one Session stream).
+  - VectorAirframeEnv env-steps/s for each --num-envs (one Session stream);
+  - with --asyncio, grpc.aio's unary Step and Session stream for one env (the alternative
+    client stack, to see whether it beats the synchronous one).
 Episodes are reset when they end; resets are not timed.
 """
 import argparse
@@ -106,6 +108,65 @@ def stub_step_latency(target, steps, warmup):
     return percentiles_us(samples, cpu)
 
 
+def asyncio_step_latency(target, steps, warmup):
+    """p50/p99/mean of grpc.aio unary Step and of one Session stream round trip."""
+    import asyncio
+
+    import grpc.aio
+    from aeropilot.v1 import env_pb2_grpc
+
+    options = env_pb2.EpisodeOptions(seed=0, **START)
+    out = {}
+
+    async def run():
+        async with grpc.aio.insecure_channel(target) as channel:
+            stub = env_pb2_grpc.EnvServiceStub(channel)
+            created = await stub.Reset(env_pb2.ResetRequest(
+                episodes=[env_pb2.ResetRequest.Item(options=options)]))
+            episode_id = created.episodes[0].episode_id
+            again = env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item(
+                episode_id=episode_id, options=options)])
+            step = env_pb2.StepRequest(steps=[env_pb2.StepRequest.Item(
+                episode_id=episode_id, action=GAINS.tolist())])
+            samples, cpu = [], 0.0
+            for k in range(warmup + steps):
+                c0, t0 = time.process_time(), time.perf_counter_ns()
+                result = (await stub.Step(step)).results[0]
+                t1 = time.perf_counter_ns()
+                if k >= warmup:
+                    samples.append(t1 - t0)
+                    cpu += time.process_time() - c0
+                if result.truncated:
+                    await stub.Reset(again)
+            out["grpc.aio unary Step"] = percentiles_us(samples, cpu)
+
+            call = stub.Session()
+            await call.write(env_pb2.SessionRequest(request_id=1, reset=env_pb2.ResetRequest(
+                episodes=[env_pb2.ResetRequest.Item(options=options)])))
+            episode_id = (await call.read()).reset.episodes[0].episode_id
+            again = env_pb2.SessionRequest(reset=env_pb2.ResetRequest(episodes=[
+                env_pb2.ResetRequest.Item(episode_id=episode_id, options=options)]))
+            step = env_pb2.SessionRequest(step=env_pb2.StepRequest(steps=[
+                env_pb2.StepRequest.Item(episode_id=episode_id, action=GAINS.tolist())]))
+            samples, cpu = [], 0.0
+            for k in range(warmup + steps):
+                c0, t0 = time.process_time(), time.perf_counter_ns()
+                await call.write(step)
+                result = (await call.read()).step.results[0]
+                t1 = time.perf_counter_ns()
+                if k >= warmup:
+                    samples.append(t1 - t0)
+                    cpu += time.process_time() - c0
+                if result.truncated:
+                    await call.write(again)
+                    await call.read()
+            await call.done_writing()
+            out["grpc.aio Session stream round trip"] = percentiles_us(samples, cpu)
+
+    asyncio.run(run())
+    return out
+
+
 def vector_throughput(target, num_envs, min_env_steps, min_seconds):
     with aeropilot.VectorAirframeEnv(target, num_envs, **START) as venv:
         venv.reset(seed=0)
@@ -132,6 +193,7 @@ def main():
     p.add_argument("--vector-env-steps", type=int, default=200000,
                    help="at least this many env-steps per vector measurement")
     p.add_argument("--vector-seconds", type=float, default=2.0)
+    p.add_argument("--asyncio", action="store_true", help="also time grpc.aio unary and stream")
     args = p.parse_args()
 
     proc = None
@@ -144,12 +206,20 @@ def main():
               f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f} at start)\n")
         print("| single-env path | p50 [us] | p99 [us] | mean [us] | client CPU per step [us] |")
         print("|---|---|---|---|---|")
-        for name, stats in (
-                ("bare stub unary Step", stub_step_latency(target, args.steps, args.warmup)),
-                ("AirframeEnv.step (unary)", env_step_latency(target, "unary", args.steps, args.warmup)),
-                ("AirframeEnv.step (session)", env_step_latency(target, "session", args.steps, args.warmup))):
+        paths = [
+            ("bare stub unary Step", lambda: stub_step_latency(target, args.steps, args.warmup)),
+            ("AirframeEnv.step (unary)",
+             lambda: env_step_latency(target, "unary", args.steps, args.warmup)),
+            ("AirframeEnv.step (session)",
+             lambda: env_step_latency(target, "session", args.steps, args.warmup))]
+        for name, measure in paths:
+            stats = measure()
             print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} | {stats[3]:.1f} |",
                   flush=True)
+        if args.asyncio:
+            for name, stats in asyncio_step_latency(target, args.steps, args.warmup).items():
+                print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} | "
+                      f"{stats[3]:.1f} |", flush=True)
         print("\n| VectorAirframeEnv num_envs | env-steps/s | ms per step() |")
         print("|---|---|---|")
         for n in (int(x) for x in args.num_envs.split(",")):
