@@ -497,7 +497,7 @@ TrainResult Run::Execute() {
   TrainResult result;
   Clock::time_point all_down_since{};
   bool all_down = false;
-  const int A = c_.ActionSize(), O = c_.ObservationSize(), CO = c_.CriticObservationSize();
+  const int A = c_.ActionSize(), O = c_.ObservationSize();
   nn::MatrixF obs_batch;
   std::vector<Slot*> live;
   std::vector<double> action(A);
@@ -508,9 +508,9 @@ TrainResult Run::Execute() {
       result.message = "interrupted by a signal";
       break;
     }
-    if (c_.max_wall_s > 0 && Now() >= c_.max_wall_s) {
+    if (c_.max_wall_s > 0 && Seconds(start_, Clock::now()) >= c_.max_wall_s) {
       result.reason = StopReason::kTimeLimit;
-      result.message = "stopped at the time limit run.max_wall_s = " + std::to_string(c_.max_wall_s) + " s";
+      result.message = fmt::format("stopped at the time limit run.max_wall_s = {} s", c_.max_wall_s);
       break;
     }
     // Reconnect workers whose backoff expired; start episodes on fresh streams.

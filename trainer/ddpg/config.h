@@ -71,7 +71,7 @@ struct TrainerConfig {
   int snapshot_every = 50;     // episodes between actor snapshots (actors/actor_<n>.apck)
   bool save_replay = true;
   int average_window = 30;
-  double max_wall_s = 0.0;        // 0: no limit
+  double max_wall_s = 0.0;        // wall seconds of this invocation (0: no limit)
   double server_loss_timeout_s = 60.0;  // stop if no server answers for this long
 
   // Derived helpers.
