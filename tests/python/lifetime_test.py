@@ -45,3 +45,26 @@ def test_env_close_frees_its_episode(target, live_episodes, transport):
     assert live_episodes() == before + 1
     env.close()
     assert wait_for(lambda: live_episodes() == before), live_episodes()
+
+
+def test_env_outlives_the_idle_expiry_of_its_episode():
+    """A unary episode left idle past --idle-expiry-s is freed by the server:
+    step() then raises NOT_FOUND, and reset() quietly starts a new episode."""
+    from conftest import SERVER, ServerProcess
+    if not SERVER.exists():
+        pytest.skip(f"{SERVER} not built (set AEROPILOT_BIN_DIR to the directory holding it)")
+    proc = ServerProcess(["--idle-expiry-s", "0.2"])
+    try:
+        with aeropilot.AirframeEnv(proc.target) as env:
+            env.reset(seed=4)
+            first = env.episode_id
+            env.step([1.2, 0.01, 5.0, -0.25])
+            time.sleep(1.5)
+            with pytest.raises(aeropilot.EnvError) as err:
+                env.step([1.2, 0.01, 5.0, -0.25])
+            assert err.value.code.name == "NOT_FOUND"
+            obs, info = env.reset(seed=4)
+            assert env.episode_id != first and info["step"] == 0
+            assert env.step([1.2, 0.01, 5.0, -0.25])[4]["step"] == 1
+    finally:
+        assert proc.stop() == 0, "".join(proc.output)

@@ -92,7 +92,7 @@ class AirframeEnv:
     sets TLS / mTLS and the bearer token. Server errors raise ``EnvError``
     (``InvalidArgumentError``, also a ValueError, for bad input) with the
     server's message; the env stays usable. Use as a context manager or call
-    ``close()``.
+    ``close()``. One env is for one thread at a time.
     """
 
     metadata = {"render_modes": []}

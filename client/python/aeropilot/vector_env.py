@@ -42,7 +42,8 @@ class VectorAirframeEnv:
     else the server picks a fresh one.
 
     Server errors raise ``EnvError`` (``InvalidArgumentError`` for bad input);
-    an error leaves the sub-envs as they were, and the env stays usable.
+    an error leaves the sub-envs as they were, and the env stays usable. One
+    env is for one thread at a time.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": "NextStep"}
