@@ -68,3 +68,28 @@ def test_env_outlives_the_idle_expiry_of_its_episode():
             assert env.step([1.2, 0.01, 5.0, -0.25])[4]["step"] == 1
     finally:
         assert proc.stop() == 0, "".join(proc.output)
+
+
+def test_a_killed_client_leaves_no_stream_episodes_behind(target, live_episodes):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from conftest import REPO
+    before = live_episodes()
+    script = ("import sys, aeropilot\n"
+              f"v = aeropilot.VectorAirframeEnv({target!r}, 8)\n"
+              "v.reset(seed=0)\n"
+              "print('ready', flush=True)\n"
+              "sys.stdin.read()\n")
+    child = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True,
+                             env=dict(os.environ, PYTHONPATH=str(REPO / "client" / "python")))
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        assert live_episodes() == before + 8
+    finally:
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+    assert wait_for(lambda: live_episodes() == before), live_episodes()
