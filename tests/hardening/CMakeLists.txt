@@ -4,3 +4,8 @@ aeropilot_test(access_control_test
 aeropilot_test(security_options_test
   SOURCES security_options_test.cc
   LIBS aeropilot_server_common)
+if(TARGET aeropilot_env)
+  aeropilot_test(env_server_access_test
+    SOURCES env_server_access_test.cc test_certificates.cc
+    LIBS aeropilot_env aeropilot_server_common aeropilot_health_proto)
+endif()

@@ -7,7 +7,10 @@
 #   tools/ci/sanitize.sh [BUILD_DIR] [-- extra ctest arguments]
 #
 # BUILD_DIR defaults to build-asan. Environment: JOBS (default nproc),
-# AEROPILOT_CC / AEROPILOT_CXX to pick the compiler (default: the system c++).
+# AEROPILOT_CC / AEROPILOT_CXX to pick the compiler (default: the system c++),
+# TARGETS (space-separated test targets to build instead of everything; pass
+# the matching `-- -R regex` to ctest, e.g.
+#   TARGETS="access_control_test env_server_access_test" tools/ci/sanitize.sh -- -R Access).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build_dir="build-asan"
@@ -23,7 +26,12 @@ compilers=()
 # in the reports. Benchmarks are not tests: skip them here.
 cmake -S . -B "$build_dir" -DAEROPILOT_SANITIZE=ON -DAEROPILOT_BUILD_BENCH=OFF \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAEROPILOT_MARCH= "${compilers[@]}"
-cmake --build "$build_dir" -j"$jobs"
+if [[ -n "${TARGETS:-}" ]]; then
+  # shellcheck disable=SC2086  # a list of target names
+  cmake --build "$build_dir" -j"$jobs" --target ${TARGETS}
+else
+  cmake --build "$build_dir" -j"$jobs"
+fi
 
 # halt_on_error: the first finding fails the test that caused it.
 # detect_leaks: LeakSanitizer runs at exit of every test binary.
