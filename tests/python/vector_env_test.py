@@ -126,3 +126,14 @@ def test_terminated_sub_env_auto_resets_alone(target):
         assert infos["autoreset"].tolist() == [False, True]
         assert infos["step"].tolist() == [k + 1, 0]
         assert rewards[1] == 0.0 and np.all(np.isfinite(obs))
+
+
+def test_error_names_the_sub_env_when_some_were_auto_reset(target):
+    with aeropilot.VectorAirframeEnv(target, 3) as venv:
+        venv.reset(seed=0, options=[{"max_steps": 1}, {}, {}])
+        venv.step(np.tile(GAINS, (3, 1)))  # sub-env 0 ends: reset on the next step
+        actions = np.tile(GAINS, (3, 1))
+        actions[2, 0] = np.nan
+        with pytest.raises(aeropilot.InvalidArgumentError) as err:
+            venv.step(actions)
+        assert "steps[1]" in err.value.message and "(sub-env 2)" in err.value.message

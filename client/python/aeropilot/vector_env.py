@@ -1,10 +1,12 @@
 """VectorAirframeEnv: many airframe episodes over one Session stream."""
+import re
+
 import numpy as np
 
 from aeropilot import options as opts
 from aeropilot import results
 from aeropilot.channel import env_stub, open_channel
-from aeropilot.errors import EnvError
+from aeropilot.errors import EnvError, error_from_status
 from aeropilot.session import SessionStream
 from aeropilot.spaces import Box
 from aeropilot.spec import fetch_spec
@@ -127,7 +129,8 @@ class VectorAirframeEnv:
             sent.append(("step", to_step, self._session.send_request(request)))
         replies = [self._session.receive() for _ in sent]
 
-        first_error = next((r for r in replies if isinstance(r, EnvError)), None)
+        first_error = next((self._name_sub_env(r, indices) for (_, indices, _), r
+                            in zip(sent, replies) if isinstance(r, EnvError)), None)
         ordered = [None] * self.num_envs
         for (kind, indices, _), reply in zip(sent, replies):
             if isinstance(reply, EnvError):
@@ -198,6 +201,20 @@ class VectorAirframeEnv:
         if len(seeds) != self.num_envs:
             raise ValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
         return [opts.check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
+
+    @staticmethod
+    def _name_sub_env(error, indices):
+        """The server counts items within the request; when only some sub-envs were
+        in it, say which sub-env item k was."""
+        if indices == list(range(len(indices))):
+            return error
+
+        def name(match):
+            k = int(match.group(2))
+            return f"{match.group(0)} (sub-env {indices[k]})" if k < len(indices) else match.group(0)
+
+        return error_from_status(error.code, re.sub(r"(steps|episodes)\[(\d+)\]", name,
+                                                    error.message, count=1))
 
     def _options_list(self, options):
         if options is None or hasattr(options, "items"):
