@@ -136,4 +136,5 @@ def test_error_names_the_sub_env_when_some_were_auto_reset(target):
         actions[2, 0] = np.nan
         with pytest.raises(aeropilot.InvalidArgumentError) as err:
             venv.step(actions)
-        assert "steps[1]" in err.value.message and "(sub-env 2)" in err.value.message
+        assert err.value.message.startswith("steps[1].action")
+        assert err.value.message.endswith("(steps[1] is sub-env 2)")

@@ -206,15 +206,11 @@ class VectorAirframeEnv:
     def _name_sub_env(error, indices):
         """The server counts items within the request; when only some sub-envs were
         in it, say which sub-env item k was."""
-        if indices == list(range(len(indices))):
+        match = re.match(r"(steps|episodes)\[(\d+)\]", error.message)
+        if indices == list(range(len(indices))) or not match or int(match.group(2)) >= len(indices):
             return error
-
-        def name(match):
-            k = int(match.group(2))
-            return f"{match.group(0)} (sub-env {indices[k]})" if k < len(indices) else match.group(0)
-
-        return error_from_status(error.code, re.sub(r"(steps|episodes)\[(\d+)\]", name,
-                                                    error.message, count=1))
+        return error_from_status(error.code, f"{error.message} ({match.group(0)} is sub-env "
+                                             f"{indices[int(match.group(2))]})")
 
     def _options_list(self, options):
         if options is None or hasattr(options, "items"):
