@@ -4,7 +4,9 @@
 # 1000000..1000199, apart from all training seeds).
 #   tools/experiments/run_results.sh [BUILD_DIR] [OUT_DIR] [GROUP...]
 # GROUP: default paper ablations variants baselines (all when none given).
-# DEFAULT_SEEDS / PAPER_SEEDS choose the seeds of those groups (default 1..5).
+# DEFAULT_SEEDS / PAPER_SEEDS choose the seeds of those groups (default 1..5),
+# ABLATION_SEEDS those of the ablations (default 1), ABLATIONS which ones (default all),
+# VARIANT_SEEDS those of the variants (default 1).
 # Each run writes OUT_DIR/<name>/seed<S>/ (the trainer's outputs) plus
 # eval_final.json and eval_best.json (aeropilot-policy-eval).
 set -euo pipefail
@@ -63,21 +65,31 @@ for group in $groups; do
       for s in ${PAPER_SEEDS:-1 2 3 4 5}; do train paper paper.yaml $s; done
       ;;
     ablations)  # one lever of the default recipe undone at a time
-      train abl_no_action_repeat aeropilot.yaml 1 --action-repeat 1 --set noise.dt=0.01
-      train abl_policy_critic aeropilot.yaml 1 --critic-observation policy
-      train abl_paper_map aeropilot.yaml 1 --action-map paper
-      train abl_ddpg aeropilot.yaml 1 --twin-critics false --target-noise 0 --actor-delay 1
-      train abl_paper_noise aeropilot.yaml 1 --sigma 0.1
-      train abl_no_warm_start aeropilot.yaml 1 --set network.initial_gains=[] --set network.actor_output_init_scale=1
-      train abl_no_critic_warmup aeropilot.yaml 1 --critic-warmup-updates 0
+      for s in ${ABLATION_SEEDS:-1}; do
+        for abl in ${ABLATIONS:-no_action_repeat policy_critic paper_map ddpg paper_noise no_warm_start no_critic_warmup}; do
+          case $abl in
+            no_action_repeat) flags=(--action-repeat 1 --set noise.dt=0.01) ;;
+            policy_critic) flags=(--critic-observation policy) ;;
+            paper_map) flags=(--action-map paper) ;;
+            ddpg) flags=(--twin-critics false --target-noise 0 --actor-delay 1) ;;
+            paper_noise) flags=(--sigma 0.1) ;;
+            no_warm_start) flags=(--set network.initial_gains=[] --set network.actor_output_init_scale=1) ;;
+            no_critic_warmup) flags=(--critic-warmup-updates 0) ;;
+            *) echo "unknown ablation $abl"; exit 2 ;;
+          esac
+          train abl_$abl aeropilot.yaml $s "${flags[@]}"
+        done
+      done
       ;;
     variants)  # the paper's comparisons, for the literal recipe and for the default
-      train paper_unshaped paper_unshaped.yaml 1
-      train paper_no_normalisation paper_no_normalisation.yaml 1
-      train paper_fixed_setpoint paper_fixed_setpoint.yaml 1
-      train paper_fin_scratch paper_fin_scratch.yaml 1
-      train aeropilot_unshaped aeropilot.yaml 1 --reward unshaped
-      train aeropilot_no_normalisation aeropilot.yaml 1 --normalise false
+      for s in ${VARIANT_SEEDS:-1}; do
+        train paper_unshaped paper_unshaped.yaml $s
+        train paper_no_normalisation paper_no_normalisation.yaml $s
+        train paper_fixed_setpoint paper_fixed_setpoint.yaml $s
+        train paper_fin_scratch paper_fin_scratch.yaml $s
+        train aeropilot_unshaped aeropilot.yaml $s --reward unshaped
+        train aeropilot_no_normalisation aeropilot.yaml $s --normalise false
+      done
       ;;
     *) echo "unknown group $group"; exit 2 ;;
   esac
