@@ -9,7 +9,7 @@ PACKAGES=(
   libeigen3-dev libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-protobuf python3-numpy python3-matplotlib python3-pytest
-  python3-yaml
+  python3-yaml python3-venv
 )
 # Extra packages for the full test run (sanitizers, fuzzing, deployment test).
 if [[ "${1:-}" == "--test" ]]; then

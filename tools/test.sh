@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs every test: the C++ suite
-# (ctest) and the Python suite (pytest, against servers it starts itself).
+# and the Python suite (pytest), both through ctest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install_deps.sh --test
 bash tools/build.sh
+# ctest runs the C++ tests and, one entry per file, the pytest suite
+# (tests/python/CMakeLists.txt), each against servers it starts itself.
 (cd build && ctest --output-on-failure -j"$(nproc)" --timeout 300)
-AEROPILOT_BIN_DIR="$PWD/build/bin" PYTHONPATH=client/python \
-  /usr/bin/python3 -m pytest -q -p no:cacheprovider tests/python
