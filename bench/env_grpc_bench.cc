@@ -1,30 +1,36 @@
 // Env-steps per second through gRPC against in-process stepping, in one run:
-//   in-process sim::Episode::Step (1 thread, and the server's thread pool),
+//   in-process sim::Episode::Step (1 thread, and over the server's thread pool),
 //   unary Step of 1 episode (with p50/p99 latency), unary Step batches of 1,
-//   16, 256 and 4096 episodes, Session streams (batched, 1 and 2 streams).
+//   16, 256 and 4096 episodes, Session streams (1 episode for latency; batched,
+//   1 and 2 streams).
 // Prints a table and the ratio of the best gRPC path to in-process stepping.
 //
 //   env_grpc_bench [--seconds S] [--rounds R] [--target HOST:PORT] [--threads N]
 //                  [--json FILE] [--only SUBSTRING]
+//
 // Without --target the server runs in this process on a loopback port (its
-// threads and the client's share the machine, as on one host). Every case
-// runs once per round, rounds interleave all cases, and the best round of
-// each case is reported (robust to other load on the machine). "cpu us/step"
-// is this process's CPU time (client and in-process server) per env-step.
-// --only runs the in-process cases and the gRPC cases whose name contains it.
+// threads and the client's share the machine, as on one host). Every case is
+// set up once and then run in R short slices of S/R seconds, interleaved with
+// all other cases (round 1: every case, round 2: every case, ...), so that
+// load from other processes on a shared machine falls on all cases alike and
+// the ratios stay fair; the figures are totals over all slices. All cases
+// hold their episodes at once (~21,000): an external --target needs
+// --max-episodes 32768. "cpu us/step"
+// is this process's CPU time (client plus in-process server) per env-step, a
+// figure that other load hardly changes. --only keeps the in-process cases
+// and the gRPC cases whose name contains SUBSTRING.
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <functional>
 #include <memory>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <sys/resource.h>
 
 #include <google/protobuf/arena.h>
 #include <grpcpp/grpcpp.h>
@@ -41,14 +47,9 @@ using namespace aeropilot;
 using Clock = std::chrono::steady_clock;
 
 const std::vector<double> kGains = {1.2, 0.01, 5.0, -0.25};
-constexpr int kEpisodeSteps = 200;
+constexpr int kEpisodeSteps = 200;  // a client re-Resets its batch this often
 
-struct Figure {
-  std::string name;
-  double steps_per_s = 0;
-  double cpu_us_per_step = 0;
-  double p50_us = -1, p99_us = -1, mean_us = -1;  // per call, where measured
-};
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
 double ProcessCpuSeconds() {
   rusage u{};
@@ -57,73 +58,15 @@ double ProcessCpuSeconds() {
          u.ru_stime.tv_usec * 1e-6;
 }
 
-double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
-
-// Runs `iteration` (returns env-steps done) until `seconds` have passed.
-double StepsPerSecond(double seconds, const std::function<int64_t()>& iteration,
-                      std::vector<double>* call_us = nullptr) {
-  int64_t steps = 0;
-  const auto start = Clock::now();
-  const auto end = start + std::chrono::duration_cast<Clock::duration>(
-                               std::chrono::duration<double>(seconds));
-  while (Clock::now() < end) {
-    const auto t0 = Clock::now();
-    steps += iteration();
-    if (call_us) call_us->push_back(Seconds(Clock::now() - t0) * 1e6);
-  }
-  return static_cast<double>(steps) / Seconds(Clock::now() - start);
-}
-
-void Percentiles(std::vector<double> us, Figure* f) {
-  if (us.empty()) return;
-  std::sort(us.begin(), us.end());
-  f->p50_us = us[us.size() / 2];
-  f->p99_us = us[std::min(us.size() - 1, us.size() * 99 / 100)];
-  double sum = 0;
-  for (double u : us) sum += u;
-  f->mean_us = sum / us.size();
+Clock::time_point Deadline(double seconds) {
+  return Clock::now() +
+         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
 }
 
 sim::EpisodeConfig ConfigFor(uint64_t seed) {
   sim::EpisodeRequest r;
   r.seed = seed;
   return sim::ResolveEpisodeConfig(r, 0);
-}
-
-// In-process: n episodes stepped in a loop on one thread (restarted when done).
-Figure InProcessSingle(double seconds) {
-  constexpr int n = 256;
-  std::vector<sim::Episode> eps(n);
-  for (int i = 0; i < n; ++i) eps[i].Reset(ConfigFor(i));
-  uint64_t seed = n;
-  Figure f{"in-process, 1 thread"};
-  f.steps_per_s = StepsPerSecond(seconds, [&] {
-    for (auto& e : eps) {
-      if (e.done()) e.Reset(ConfigFor(seed++));
-      e.Step(kGains);
-    }
-    return int64_t{n};
-  });
-  return f;
-}
-
-// In-process over the server's thread pool (all cores), 4096 episodes.
-Figure InProcessPool(double seconds, int workers) {
-  constexpr int n = 4096;
-  std::vector<sim::Episode> eps(n);
-  for (int i = 0; i < n; ++i) eps[i].Reset(ConfigFor(i));
-  env::ThreadPool pool(workers);
-  Figure f{"in-process, pool"};
-  f.steps_per_s = StepsPerSecond(seconds, [&] {
-    pool.ParallelFor(n, 32, [&](size_t b, size_t e) {
-      for (size_t i = b; i < e; ++i) {
-        if (eps[i].done()) eps[i].Reset(ConfigFor(i + 7));
-        eps[i].Step(kGains);
-      }
-    });
-    return int64_t{n};
-  });
-  return f;
 }
 
 v1::ResetRequest ResetOf(const std::vector<uint64_t>& ids, int create) {
@@ -143,154 +86,274 @@ v1::StepRequest StepOf(const std::vector<uint64_t>& ids) {
   return r;
 }
 
-bool Check(const grpc::Status& s, const char* what) {
-  if (!s.ok()) std::fprintf(stderr, "%s failed: %s\n", what, s.error_message().c_str());
-  return s.ok();
+void Fail(const char* what, const std::string& message) {
+  std::fprintf(stderr, "%s failed: %s\n", what, message.c_str());
+  std::exit(1);
 }
 
-// Unary Step batches of n episodes (re-Reset every 200 steps, like a client).
-Figure UnaryBatch(v1::EnvService::Stub& stub, int n, double seconds, bool latency) {
-  std::vector<uint64_t> ids;
-  {
+// One benchmark case: set up once, then run in slices.
+class Case {
+ public:
+  explicit Case(std::string name, bool latency = false)
+      : name_(std::move(name)), latency_(latency) {}
+  virtual ~Case() = default;
+  const std::string& name() const { return name_; }
+
+  // Runs for about `seconds`; adds to the totals.
+  void Slice(double seconds) {
+    const double cpu0 = ProcessCpuSeconds();
+    const auto t0 = Clock::now();
+    steps_ += Run(seconds);
+    seconds_ += Seconds(Clock::now() - t0);
+    cpu_ += ProcessCpuSeconds() - cpu0;
+  }
+
+  void ResetTotals() {
+    steps_ = seconds_ = cpu_ = 0;
+    call_us_.clear();
+  }
+
+  double steps_per_s() const { return seconds_ > 0 ? steps_ / seconds_ : 0; }
+  double cpu_us_per_step() const { return steps_ > 0 ? cpu_ / steps_ * 1e6 : 0; }
+  bool has_latency() const { return latency_ && !call_us_.empty(); }
+  double Percentile(double p) const {
+    std::vector<double> v = call_us_;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<size_t>(p * v.size()))];
+  }
+  double MeanCallUs() const {
+    double s = 0;
+    for (double u : call_us_) s += u;
+    return s / call_us_.size();
+  }
+
+ protected:
+  // Steps until the deadline; returns env-steps done. Per-call times go to
+  // Record() when the case measures latency.
+  virtual int64_t Run(double seconds) = 0;
+  void Record(double us) {
+    if (latency_) call_us_.push_back(us);
+  }
+
+ private:
+  std::string name_;
+  bool latency_;
+  double steps_ = 0, seconds_ = 0, cpu_ = 0;
+  std::vector<double> call_us_;
+};
+
+class InProcessSingle final : public Case {
+ public:
+  InProcessSingle() : Case("in-process, 1 thread"), eps_(256) {
+    for (size_t i = 0; i < eps_.size(); ++i) eps_[i].Reset(ConfigFor(i));
+  }
+  int64_t Run(double seconds) override {
+    int64_t steps = 0;
+    const auto end = Deadline(seconds);
+    while (Clock::now() < end) {
+      for (auto& e : eps_) {
+        if (e.done()) e.Reset(ConfigFor(seed_++));
+        e.Step(kGains);
+      }
+      steps += static_cast<int64_t>(eps_.size());
+    }
+    return steps;
+  }
+
+ private:
+  std::vector<sim::Episode> eps_;
+  uint64_t seed_ = 1000;
+};
+
+class InProcessPool final : public Case {
+ public:
+  explicit InProcessPool(int workers)
+      : Case("in-process, pool"), eps_(4096), pool_(workers) {
+    for (size_t i = 0; i < eps_.size(); ++i) eps_[i].Reset(ConfigFor(i));
+  }
+  int64_t Run(double seconds) override {
+    int64_t steps = 0;
+    const auto end = Deadline(seconds);
+    while (Clock::now() < end) {
+      pool_.ParallelFor(eps_.size(), 32, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+          if (eps_[i].done()) eps_[i].Reset(ConfigFor(i + 7));
+          eps_[i].Step(kGains);
+        }
+      });
+      steps += static_cast<int64_t>(eps_.size());
+    }
+    return steps;
+  }
+
+ private:
+  std::vector<sim::Episode> eps_;
+  env::ThreadPool pool_;
+};
+
+// Unary Step of a batch of n episodes, re-Reset every 200 steps like a client.
+class UnaryBatch final : public Case {
+ public:
+  UnaryBatch(v1::EnvService::Stub& stub, int n, bool latency)
+      : Case(latency ? "unary Step, 1 episode" : "unary Step batch " + std::to_string(n),
+             latency),
+        stub_(stub) {
     grpc::ClientContext ctx;
     v1::ResetResponse r;
-    if (!Check(stub.Reset(&ctx, ResetOf({}, n), &r), "Reset")) return {};
+    const grpc::Status s = stub_.Reset(&ctx, ResetOf({}, n), &r);
+    if (!s.ok()) Fail("Reset", s.error_message());
+    std::vector<uint64_t> ids;
     for (const auto& e : r.episodes()) ids.push_back(e.episode_id());
+    step_ = StepOf(ids);
+    reset_ = ResetOf(ids, 0);
   }
-  const v1::StepRequest step = StepOf(ids);
-  const v1::ResetRequest reset = ResetOf(ids, 0);
-  v1::StepResponse resp;
-  v1::ResetResponse reset_resp;
-  int k = 0;
-  std::vector<double> us;
-  Figure f{n == 1 && latency ? "unary Step, 1 episode" : "unary Step batch " + std::to_string(n)};
-  f.steps_per_s = StepsPerSecond(
-      seconds,
-      [&] {
-        if (++k > kEpisodeSteps) {
-          k = 1;
-          grpc::ClientContext ctx;
-          Check(stub.Reset(&ctx, reset, &reset_resp), "Reset");
-        }
+  int64_t Run(double seconds) override {
+    int64_t steps = 0;
+    const auto end = Deadline(seconds);
+    while (Clock::now() < end) {
+      if (++k_ > kEpisodeSteps) {
+        k_ = 1;
         grpc::ClientContext ctx;
-        if (!Check(stub.Step(&ctx, step, &resp), "Step")) return int64_t{0};
-        return static_cast<int64_t>(resp.results_size());
-      },
-      latency ? &us : nullptr);
-  Percentiles(std::move(us), &f);
-  {
-    grpc::ClientContext ctx;
-    v1::CloseRequest c;
-    for (uint64_t id : ids) c.add_episode_ids(id);
-    v1::CloseResponse cr;
-    stub.Close(&ctx, c, &cr);
-  }
-  return f;
-}
-
-// `streams` Session streams, each with n episodes, stepping in lockstep (the
-// next request after the response, as a trainer that needs the observation).
-Figure SessionBatch(v1::EnvService::Stub& stub, int streams, int n, double seconds) {
-  std::vector<double> rates(streams, 0.0);
-  std::vector<std::vector<double>> us(streams);
-  std::vector<std::thread> threads;
-  std::atomic<int> ready{0};
-  for (int s = 0; s < streams; ++s) {
-    threads.emplace_back([&, s] {
+        const grpc::Status s = stub_.Reset(&ctx, reset_, &reset_resp_);
+        if (!s.ok()) Fail("Reset", s.error_message());
+      }
+      const auto t0 = Clock::now();
       grpc::ClientContext ctx;
-      auto stream = stub.Session(&ctx);
+      const grpc::Status s = stub_.Step(&ctx, step_, &resp_);  // reuses resp_'s memory
+      if (!s.ok()) Fail("Step", s.error_message());
+      Record(Seconds(Clock::now() - t0) * 1e6);
+      steps += resp_.results_size();
+    }
+    return steps;
+  }
+
+ private:
+  v1::EnvService::Stub& stub_;
+  v1::StepRequest step_;
+  v1::ResetRequest reset_;
+  v1::StepResponse resp_;
+  v1::ResetResponse reset_resp_;
+  int k_ = 0;
+};
+
+// `streams` Session streams with n episodes each, stepping in lockstep (the
+// next request after the response, as a trainer that needs the observation).
+class SessionBatch final : public Case {
+ public:
+  SessionBatch(v1::EnvService::Stub& stub, int streams, int n)
+      : Case("Session " + std::to_string(streams) + (streams > 1 ? " streams x " : " stream x ") +
+                 std::to_string(n),
+             n == 1) {
+    for (int s = 0; s < streams; ++s) streams_.push_back(std::make_unique<Stream>(stub, n));
+  }
+  ~SessionBatch() override {
+    for (auto& s : streams_) s->End();
+  }
+  int64_t Run(double seconds) override {
+    if (streams_.size() == 1) return streams_[0]->Run(seconds, this);
+    std::vector<int64_t> steps(streams_.size(), 0);
+    std::vector<std::thread> threads;
+    for (size_t i = 0; i < streams_.size(); ++i) {
+      threads.emplace_back([&, i] { steps[i] = streams_[i]->Run(seconds, nullptr); });
+    }
+    for (auto& t : threads) t.join();
+    int64_t total = 0;
+    for (int64_t s : steps) total += s;
+    return total;
+  }
+
+ private:
+  class Stream {
+   public:
+    Stream(v1::EnvService::Stub& stub, int n) : arena_(ArenaOptions()) {
+      stream_ = stub.Session(&ctx_);
       v1::SessionRequest req;
-      v1::SessionResponse resp;
-      uint64_t rid = 0;
-      req.set_request_id(++rid);
+      req.set_request_id(++rid_);
       *req.mutable_reset() = ResetOf({}, n);
-      if (!stream->Write(req) || !stream->Read(&resp) || !resp.has_reset()) {
-        std::fprintf(stderr, "Session reset failed: %s\n", resp.error().message().c_str());
-        return;
+      v1::SessionResponse resp;
+      if (!stream_->Write(req) || !stream_->Read(&resp) || !resp.has_reset()) {
+        Fail("Session Reset", resp.error().message());
       }
       std::vector<uint64_t> ids;
       for (const auto& e : resp.reset().episodes()) ids.push_back(e.episode_id());
-      v1::SessionRequest step;
-      *step.mutable_step() = StepOf(ids);
-      v1::SessionRequest reset;
-      *reset.mutable_reset() = ResetOf(ids, 0);
-      ++ready;
-      while (ready.load() < streams) std::this_thread::yield();
-      int k = 0;
-      google::protobuf::ArenaOptions options;
-      options.start_block_size = 16 << 10;
-      options.max_block_size = 1 << 20;
-      google::protobuf::Arena arena(options);
-      rates[s] = StepsPerSecond(
-          seconds,
-          [&] {
-            if (++k > kEpisodeSteps) {
-              k = 1;
-              reset.set_request_id(++rid);
-              stream->Write(reset);
-              stream->Read(&resp);
-            }
-            step.set_request_id(++rid);
-            // The response on an arena reset per message: parsing 4,096
-            // results then costs a few block allocations, not thousands.
-            arena.Reset();
-            auto* r = google::protobuf::Arena::CreateMessage<v1::SessionResponse>(&arena);
-            if (!stream->Write(step) || !stream->Read(r) || !r->has_step()) {
-              std::fprintf(stderr, "Session step failed: %s\n", r->error().message().c_str());
-              return int64_t{0};
-            }
-            return static_cast<int64_t>(r->step().results_size());
-          },
-          n == 1 ? &us[s] : nullptr);
-      stream->WritesDone();
-      while (stream->Read(&resp)) {
+      *step_.mutable_step() = StepOf(ids);
+      *reset_.mutable_reset() = ResetOf(ids, 0);
+    }
+    int64_t Run(double seconds, SessionBatch* record) {
+      int64_t steps = 0;
+      const auto end = Deadline(seconds);
+      while (Clock::now() < end) {
+        if (++k_ > kEpisodeSteps) {
+          k_ = 1;
+          reset_.set_request_id(++rid_);
+          Exchange(reset_);
+        }
+        const auto t0 = Clock::now();
+        step_.set_request_id(++rid_);
+        const v1::SessionResponse* r = Exchange(step_);
+        if (!r->has_step()) Fail("Session Step", r->error().message());
+        if (record) record->Record(Seconds(Clock::now() - t0) * 1e6);
+        steps += r->step().results_size();
       }
-      stream->Finish().IgnoreError();
-    });
-  }
-  for (auto& t : threads) t.join();
-  Figure f{"Session " + std::to_string(streams) + " stream" + (streams > 1 ? "s" : "") + " x " +
-           std::to_string(n)};
-  for (double r : rates) f.steps_per_s += r;
-  if (n == 1) {
-    std::vector<double> all;
-    for (auto& v : us) all.insert(all.end(), v.begin(), v.end());
-    Percentiles(std::move(all), &f);
-  }
-  return f;
-}
+      return steps;
+    }
+    void End() {
+      stream_->WritesDone();
+      v1::SessionResponse extra;
+      while (stream_->Read(&extra)) {
+      }
+      stream_->Finish().IgnoreError();
+    }
 
-void Print(const Figure& f) {
-  std::printf("%-28s %12.0f %9.3f %9.3f", f.name.c_str(), f.steps_per_s, 1e6 / f.steps_per_s,
-              f.cpu_us_per_step);
-  if (f.p50_us >= 0) {
-    std::printf("   p50 %7.1f us  p99 %7.1f us  mean %7.1f us", f.p50_us, f.p99_us, f.mean_us);
-  }
-  std::printf("\n");
-  std::fflush(stdout);
-}
+   private:
+    static google::protobuf::ArenaOptions ArenaOptions() {
+      google::protobuf::ArenaOptions o;
+      o.start_block_size = 16 << 10;
+      o.max_block_size = 1 << 20;
+      return o;
+    }
+    // The response on an arena reset per message: parsing 4,096 results then
+    // costs a few block allocations, not thousands.
+    const v1::SessionResponse* Exchange(const v1::SessionRequest& request) {
+      arena_.Reset();
+      auto* r = google::protobuf::Arena::CreateMessage<v1::SessionResponse>(&arena_);
+      if (!stream_->Write(request) || !stream_->Read(r)) Fail("Session", "stream broken");
+      return r;
+    }
+
+    grpc::ClientContext ctx_;
+    std::unique_ptr<grpc::ClientReaderWriter<v1::SessionRequest, v1::SessionResponse>> stream_;
+    google::protobuf::Arena arena_;
+    v1::SessionRequest step_, reset_;
+    uint64_t rid_ = 0;
+    int k_ = 0;
+  };
+  std::vector<std::unique_ptr<Stream>> streams_;
+};
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  double seconds = 2.0;
+  double seconds = 3.0;
+  int rounds = 15;
   std::string target;
   std::string json_path;
-  int threads = 0;
-  int rounds = 3;
   std::string only;
+  int threads = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    const auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    const auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : "0"; };
     if (a == "--seconds") seconds = std::stod(next());
+    else if (a == "--rounds") rounds = std::max(1, std::stoi(next()));
     else if (a == "--target") target = next();
     else if (a == "--threads") threads = std::stoi(next());
     else if (a == "--json") json_path = next();
     else if (a == "--only") only = next();
-    else if (a == "--rounds") rounds = std::max(1, std::stoi(next()));
     else {
-      std::fprintf(stderr, "usage: %s [--seconds S] [--rounds R] [--target HOST:PORT] "
-                   "[--threads N] [--json FILE] [--only SUBSTRING]\n", argv[0]);
+      std::fprintf(stderr,
+                   "usage: %s [--seconds S] [--rounds R] [--target HOST:PORT] [--threads N] "
+                   "[--json FILE] [--only SUBSTRING]\n",
+                   argv[0]);
       return 2;
     }
   }
@@ -300,12 +363,10 @@ int main(int argc, char** argv) {
     env::EnvServerConfig config;
     config.address = "127.0.0.1:0";
     config.threads = threads;
+    config.limits.max_episodes = 1 << 16;  // all cases hold ~21,000 episodes at once
     server = std::make_unique<env::EnvServer>(config);
     std::string error;
-    if (!server->Start(&error)) {
-      std::fprintf(stderr, "server: %s\n", error.c_str());
-      return 1;
-    }
+    if (!server->Start(&error)) Fail("server start", error);
     target = server->address();
   }
   grpc::ChannelArguments args;
@@ -316,94 +377,106 @@ int main(int argc, char** argv) {
   const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const int workers = threads > 0 ? threads : std::max(hw - 1, 1);
 
-  std::printf("env_grpc_bench: target %s%s, %d hardware threads, %d worker threads, "
-              "%.1f s per case, best of %d rounds, 5 substeps\n",
-              target.c_str(), server ? " (in-process server)" : "", hw, workers, seconds, rounds);
-
-  struct Case {
-    std::string name;
-    std::function<Figure()> run;
+  std::vector<std::unique_ptr<Case>> cases;
+  const auto wanted = [&](const std::string& name) {
+    return only.empty() || name.find(only) != std::string::npos;
   };
-  std::vector<Case> cases = {
-      {"in-process, 1 thread", [&] { return InProcessSingle(seconds); }},
-      {"in-process, pool", [&] { return InProcessPool(seconds, workers); }},
-      {"unary Step, 1 episode", [&] { return UnaryBatch(*stub, 1, seconds, true); }},
-  };
+  cases.push_back(std::make_unique<InProcessSingle>());
+  cases.push_back(std::make_unique<InProcessPool>(workers));
+  if (wanted("unary Step, 1 episode")) cases.push_back(std::make_unique<UnaryBatch>(*stub, 1, true));
   for (int n : {1, 16, 256, 4096}) {
-    cases.push_back({"unary Step batch " + std::to_string(n),
-                     [&, n] { return UnaryBatch(*stub, n, seconds, false); }});
+    if (wanted("unary Step batch " + std::to_string(n))) {
+      cases.push_back(std::make_unique<UnaryBatch>(*stub, n, false));
+    }
   }
   for (auto [streams, n] : std::vector<std::pair<int, int>>{{1, 1}, {1, 256}, {1, 4096},
                                                              {2, 2048}, {2, 4096}}) {
-    cases.push_back({"Session " + std::to_string(streams) +
-                         (streams > 1 ? " streams x " : " stream x ") + std::to_string(n),
-                     [&, streams, n] { return SessionBatch(*stub, streams, n, seconds); }});
+    const std::string name = "Session " + std::to_string(streams) +
+                             (streams > 1 ? " streams x " : " stream x ") + std::to_string(n);
+    if (wanted(name)) cases.push_back(std::make_unique<SessionBatch>(*stub, streams, n));
   }
-  std::erase_if(cases, [&](const Case& c) {
-    return !only.empty() && c.name.rfind("in-process", 0) != 0 &&
-           c.name.find(only) == std::string::npos;
-  });
 
-  UnaryBatch(*stub, 1, 0.2, false);  // warm the channel up
-  std::vector<Figure> figures(cases.size());
-  for (int round = 0; round < rounds; ++round) {
-    for (size_t i = 0; i < cases.size(); ++i) {
-      const double cpu0 = ProcessCpuSeconds();
-      const auto t0 = Clock::now();
-      Figure f = cases[i].run();
-      const double steps = f.steps_per_s * Seconds(Clock::now() - t0);
-      f.cpu_us_per_step = steps > 0 ? (ProcessCpuSeconds() - cpu0) / steps * 1e6 : 0;
-      f.name = cases[i].name;
-      if (f.steps_per_s > figures[i].steps_per_s) {
-        // Keep the best round's throughput; latency from the best p50.
-        const Figure old = figures[i];
-        figures[i] = f;
-        if (old.p50_us >= 0 && old.p50_us < f.p50_us) {
-          figures[i].p50_us = old.p50_us;
-          figures[i].p99_us = old.p99_us;
-          figures[i].mean_us = old.mean_us;
-        }
-      } else if (f.p50_us >= 0 && f.p50_us < figures[i].p50_us) {
-        figures[i].p50_us = f.p50_us;
-        figures[i].p99_us = f.p99_us;
-        figures[i].mean_us = f.mean_us;
-      }
+  std::printf("env_grpc_bench: target %s%s, %d hardware threads, %d worker threads, %.1f s per "
+              "case in %d interleaved slices, 5 substeps\n",
+              target.c_str(), server ? " (in-process server)" : "", hw, workers, seconds, rounds);
+  std::fflush(stdout);
+  double load_before[3] = {0, 0, 0};
+  getloadavg(load_before, 3);
+  for (auto& c : cases) {
+    c->Slice(0.05);  // warm up every channel and stream
+    c->ResetTotals();
+  }
+  const double slice = seconds / rounds;
+  for (int r = 0; r < rounds; ++r) {
+    for (auto& c : cases) c->Slice(slice);
+  }
+  double load_after[3] = {0, 0, 0};
+  getloadavg(load_after, 3);
+
+  // "per CPU": in-process CPU per step over this case's, i.e. the throughput
+  // this path reaches with the same CPU as in-process stepping on one thread.
+  std::printf("%-28s %12s %9s %11s %8s\n", "case", "env-steps/s", "us/step", "cpu us/step",
+              "per CPU");
+  for (const auto& c : cases) {
+    std::printf("%-28s %12.0f %9.3f %11.3f %7.0f%%", c->name().c_str(), c->steps_per_s(),
+                1e6 / c->steps_per_s(), c->cpu_us_per_step(),
+                100 * cases[0]->cpu_us_per_step() / c->cpu_us_per_step());
+    if (c->has_latency()) {
+      std::printf("   p50 %6.1f us  p99 %7.1f us  mean %6.1f us", c->Percentile(0.5),
+                  c->Percentile(0.99), c->MeanCallUs());
     }
-    std::fprintf(stderr, "round %d of %d done\n", round + 1, rounds);
+    std::printf("\n");
   }
-  std::printf("%-28s %12s %9s %9s\n", "case", "env-steps/s", "us/step", "cpu us/step");
-  for (const auto& f : figures) Print(f);
-  const Figure single = figures[0];
-  const Figure pool = figures[1];
-  if (figures.size() < 3) return 0;
-
-  const Figure* best = nullptr;
-  for (size_t i = 2; i < figures.size(); ++i) {
-    if (!best || figures[i].steps_per_s > best->steps_per_s) best = &figures[i];
+  const Case& single = *cases[0];
+  const Case& pool = *cases[1];
+  const Case* best = nullptr;      // by wall-clock throughput
+  const Case* cheapest = nullptr;  // by CPU per env-step
+  for (size_t i = 2; i < cases.size(); ++i) {
+    if (!best || cases[i]->steps_per_s() > best->steps_per_s()) best = cases[i].get();
+    if (!cheapest || cases[i]->cpu_us_per_step() < cheapest->cpu_us_per_step()) {
+      cheapest = cases[i].get();
+    }
   }
-  std::printf("best gRPC path: %s, %.0f env-steps/s = %.0f %% of in-process 1 thread, "
-              "%.0f %% of in-process over the pool (%d threads)\n",
-              best->name.c_str(), best->steps_per_s, 100 * best->steps_per_s / single.steps_per_s,
-              100 * best->steps_per_s / pool.steps_per_s, workers + 1);
+  std::printf("load average %.1f before, %.1f after\n", load_before[0], load_after[0]);
+  if (best) {
+    std::printf("best gRPC path (wall clock): %s, %.0f env-steps/s = %.0f %% of in-process on "
+                "1 thread, %.0f %% of in-process over the pool (%d threads)\n",
+                best->name().c_str(), best->steps_per_s(),
+                100 * best->steps_per_s() / single.steps_per_s(),
+                100 * best->steps_per_s() / pool.steps_per_s(), workers + 1);
+    std::printf("best gRPC path (per CPU): %s, %.3f us CPU per env-step = %.0f %% of "
+                "in-process throughput for the same CPU\n",
+                cheapest->name().c_str(), cheapest->cpu_us_per_step(),
+                100 * single.cpu_us_per_step() / cheapest->cpu_us_per_step());
+  }
   if (!json_path.empty()) {
     std::ofstream out(json_path);
-    out << "{\n  \"target\": \"" << target << "\",\n  \"seconds\": " << seconds
-        << ",\n  \"rounds\": " << rounds << ",\n  \"workers\": " << workers
-        << ",\n  \"hardware_threads\": " << hw << ",\n  \"cases\": [\n";
-    for (size_t i = 0; i < figures.size(); ++i) {
-      const auto& f = figures[i];
-      out << "    {\"name\": \"" << f.name << "\", \"steps_per_s\": " << f.steps_per_s
-          << ", \"cpu_us_per_step\": " << f.cpu_us_per_step;
-      if (f.p50_us >= 0) {
-        out << ", \"p50_us\": " << f.p50_us << ", \"p99_us\": " << f.p99_us
-            << ", \"mean_us\": " << f.mean_us;
+    out << "{\n  \"target\": \"" << target << "\",\n  \"seconds_per_case\": " << seconds
+        << ",\n  \"slices\": " << rounds << ",\n  \"workers\": " << workers
+        << ",\n  \"hardware_threads\": " << hw << ",\n  \"load_average_before\": "
+        << load_before[0] << ",\n  \"load_average_after\": " << load_after[0]
+        << ",\n  \"cases\": [\n";
+    for (size_t i = 0; i < cases.size(); ++i) {
+      const Case& c = *cases[i];
+      out << "    {\"name\": \"" << c.name() << "\", \"steps_per_s\": " << c.steps_per_s()
+          << ", \"cpu_us_per_step\": " << c.cpu_us_per_step();
+      if (c.has_latency()) {
+        out << ", \"p50_us\": " << c.Percentile(0.5) << ", \"p99_us\": " << c.Percentile(0.99)
+            << ", \"mean_us\": " << c.MeanCallUs();
       }
-      out << "}" << (i + 1 < figures.size() ? "," : "") << "\n";
+      out << "}" << (i + 1 < cases.size() ? "," : "") << "\n";
     }
-    out << "  ],\n  \"best\": \"" << best->name << "\",\n  \"ratio_to_in_process_1_thread\": "
-        << best->steps_per_s / single.steps_per_s << ",\n  \"ratio_to_in_process_pool\": "
-        << best->steps_per_s / pool.steps_per_s << "\n}\n";
+    out << "  ]";
+    if (best) {
+      out << ",\n  \"best\": \"" << best->name() << "\",\n  \"ratio_to_in_process_1_thread\": "
+          << best->steps_per_s() / single.steps_per_s() << ",\n  \"ratio_to_in_process_pool\": "
+          << best->steps_per_s() / pool.steps_per_s() << ",\n  \"best_per_cpu\": \""
+          << cheapest->name() << "\",\n  \"per_cpu_ratio_to_in_process\": "
+          << single.cpu_us_per_step() / cheapest->cpu_us_per_step();
+    }
+    out << "\n}\n";
   }
+  cases.clear();  // ends the streams
   if (server) {
     server->Shutdown(std::chrono::milliseconds(100));
     server->Wait();
