@@ -1,5 +1,6 @@
 // Cost of the trainer's inner loop on one thread: one DDPG / TD3 update
-// (batch 64, the paper's 3-64-64-4 actor and 7-64-64-1 critic), the actor
+// (batch 64; the paper's 3-64-64-4 actor and 7-64-64-1 critic, or the
+// default recipe's 15-64-64-1 full-state critic), the actor
 // pass that picks a batch of actions, and a replay mini-batch draw.
 #include <random>
 
@@ -48,8 +49,17 @@ void BM_DdpgUpdatePaper(benchmark::State& state) {
 }
 BENCHMARK(BM_DdpgUpdatePaper);
 
-void BM_Td3UpdateDefaultRecipe(benchmark::State& state) {
-  AgentOptions o;  // default recipe: twin full-state critics (11 + 4 inputs), delayed actor
+void BM_DdpgUpdateDefaultRecipe(benchmark::State& state) {
+  AgentOptions o;  // default recipe: DDPG with a full-state critic (11 + 4 inputs)
+  o.critic_obs_size = 11;
+  o.actor_adam.grad_clip_norm = o.critic_adam.grad_clip_norm = 1.0;
+  o.actor_adam.l2 = o.critic_adam.l2 = 1e-4;
+  Run(state, o);
+}
+BENCHMARK(BM_DdpgUpdateDefaultRecipe);
+
+void BM_Td3UpdateFullState(benchmark::State& state) {
+  AgentOptions o;  // the "+ TD3" ablation: twin full-state critics, delayed actor
   o.critic_obs_size = 11;
   o.twin_critics = true;
   o.target_noise = 0.05;
@@ -58,7 +68,7 @@ void BM_Td3UpdateDefaultRecipe(benchmark::State& state) {
   o.actor_adam.l2 = o.critic_adam.l2 = 1e-4;
   Run(state, o);
 }
-BENCHMARK(BM_Td3UpdateDefaultRecipe);
+BENCHMARK(BM_Td3UpdateFullState);
 
 void BM_ActorActions(benchmark::State& state) {
   AgentOptions o;

@@ -61,7 +61,8 @@ TEST(Config, VariantsDifferWhereTheyShould) {
   EXPECT_EQ(fin.env.initial, "fixed");
   EXPECT_EQ(load("paper_fixed_setpoint.yaml").env.mach0, 3.0);
   const TrainerConfig def = load("aeropilot.yaml");
-  EXPECT_TRUE(def.agent.twin_critics);
+  EXPECT_FALSE(def.agent.twin_critics);  // measured: the TD3 options did not help
+  EXPECT_EQ(def.action_repeat, 10);
   EXPECT_EQ(def.critic_observation, "full_state");
   EXPECT_EQ(def.CriticObservationSize(), 11);
   EXPECT_GT(def.ActionMap().dims()[0].low, 0.0);

@@ -91,7 +91,7 @@ def main(argv):
                "Default recipe with one lever undone",
                [("aeropilot", "default recipe"), ("abl_no_action_repeat", "no action repeat"),
                 ("abl_policy_critic", "critic sees (alpha, M, h) only"),
-                ("abl_paper_map", "paper action map"), ("abl_ddpg", "DDPG (no TD3 options)"),
+                ("abl_paper_map", "paper action map"), ("abl_td3", "+ TD3 options"),
                 ("abl_paper_noise", "paper noise sigma 0.1"), ("abl_no_warm_start", "no warm start"),
                 ("abl_no_critic_warmup", "no critic warm-up")]),
     ]
@@ -112,7 +112,7 @@ def main(argv):
         med = opt.get("median_return", np.median(opt_returns) if opt_returns else float("nan"))
         table.append(("per-episode optimal constant gains (docs/baselines.md)", "-", med,
                       opt.get("mean_return", float("nan")), float("nan"), float("nan"), float("nan"), float("nan")))
-    names = ["aeropilot", "paper", "abl_no_action_repeat", "abl_policy_critic", "abl_paper_map", "abl_ddpg",
+    names = ["aeropilot", "paper", "abl_no_action_repeat", "abl_policy_critic", "abl_paper_map", "abl_td3",
              "abl_paper_noise", "abl_no_warm_start", "abl_no_critic_warmup", "aeropilot_unshaped",
              "aeropilot_no_normalisation", "paper_unshaped", "paper_no_normalisation", "paper_fixed_setpoint"]
     per_start = {}
@@ -133,7 +133,7 @@ def main(argv):
                           float(np.mean(stab)), float(np.mean(trk)),
                           float(np.mean([r["low_q_corner"]["median_return"] for _, r in reps])),
                           float(np.mean([r["rest"]["median_return"] for _, r in reps]))))
-            if which == "final" and name in ("aeropilot", "paper"):
+            if which == "final" and name in ("aeropilot", "paper", "abl_td3"):
                 per_start[name] = [np.array([e["return"] for e in r["episodes"]]) for _, r in reps]
                 numbers[f"{name}/{which}"]["spread_median"] = [float(min(med)), float(max(med))]
 

@@ -64,14 +64,14 @@ for group in $groups; do
     paper)
       for s in ${PAPER_SEEDS:-1 2 3 4 5}; do train paper paper.yaml $s; done
       ;;
-    ablations)  # one lever of the default recipe undone at a time
+    ablations)  # one lever of the default recipe undone (or, td3, added) at a time
       for s in ${ABLATION_SEEDS:-1}; do
-        for abl in ${ABLATIONS:-no_action_repeat policy_critic paper_map ddpg paper_noise no_warm_start no_critic_warmup}; do
+        for abl in ${ABLATIONS:-no_action_repeat policy_critic paper_map td3 paper_noise no_warm_start no_critic_warmup}; do
           case $abl in
             no_action_repeat) flags=(--action-repeat 1 --set noise.dt=0.01) ;;
             policy_critic) flags=(--critic-observation policy) ;;
             paper_map) flags=(--action-map paper) ;;
-            ddpg) flags=(--twin-critics false --target-noise 0 --actor-delay 1) ;;
+            td3) flags=(--twin-critics true --target-noise 0.05 --actor-delay 2) ;;  # a lever added
             paper_noise) flags=(--sigma 0.1) ;;
             no_warm_start) flags=(--set network.initial_gains=[] --set network.actor_output_init_scale=1) ;;
             no_critic_warmup) flags=(--critic-warmup-updates 0) ;;

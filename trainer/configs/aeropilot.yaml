@@ -45,10 +45,12 @@ agent:
                                 # (0.1 s, the agent's sample time); gamma 0.99 per step
   warmup_steps: 20000           # recipe: 100 episodes of the warm-start policy before any update
   critic_warmup_updates: 20000  # recipe: critics learn the warm-start policy's value first
-  twin_critics: true            # recipe: TD3 twin critics (min target)
-  target_noise: 0.05            # recipe: TD3 target policy smoothing (u units) ...
+  # TD3's twin critics, target smoothing and delayed actor updates were tried and
+  # did not help here (docs/results.md, ablation "+ TD3 options"): plain DDPG, as the paper.
+  twin_critics: false
+  target_noise: 0.0
   target_noise_clip: 0.1
-  actor_delay: 2                # ... and delayed actor updates
+  actor_delay: 1
 noise:                          # OU, MATLAB semantics, on the normalised action u
   mean: 0.0
   theta: 0.15
