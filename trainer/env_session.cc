@@ -2,6 +2,7 @@
 
 #include <map>
 #include <mutex>
+#include <thread>
 
 namespace aeropilot::trainer {
 
@@ -15,11 +16,11 @@ namespace {
 // first (deploy/ measured 6 streams over 3 replicas: [1, 0, 5], [0, 4, 2];
 // shared: [2, 2, 2] each time). With one address this is pick_first. The
 // channel lives while a session holds it: when all let go, the next Open
-// gets a fresh one.
+// gets a fresh one. `*created` tells whether this call made the channel.
 std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
                                              const common::ClientSecurityOptions& security,
                                              const grpc::ChannelArguments& args,
-                                             std::string* error) {
+                                             std::string* error, bool* created) {
   static std::mutex mu;
   static std::map<std::string, std::weak_ptr<grpc::Channel>> channels;
   const std::string key = target + '\n' + (security.tls ? "tls" : "-") + '\n' + security.tls_ca_file +
@@ -27,11 +28,19 @@ std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
                           security.tls_server_name + '\n' + security.auth_token + '\n' +
                           security.auth_token_file;
   std::lock_guard lock(mu);
+  *created = false;
   if (auto existing = channels[key].lock()) return existing;
   auto channel = common::CreateClientChannel(target, security, args, error);
   if (channel) channels[key] = channel;
+  *created = channel != nullptr;
   return channel;
 }
+
+// A round_robin channel is READY as soon as its first address is; picks made
+// before the other connections are up all land there. The trainer opens its
+// workers' streams back to back (measured: all 6 streams on one of 3
+// replicas), so a new channel first gives the other addresses this long.
+constexpr std::chrono::milliseconds kSettleAfterFirstConnect{200};
 
 }  // namespace
 
@@ -50,7 +59,8 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
   args.SetLoadBalancingPolicyName("round_robin");
   std::string error;
-  channel_ = SharedChannel(target_, security_, args, &error);
+  bool created = false;
+  channel_ = SharedChannel(target_, security_, args, &error, &created);
   if (!channel_) {
     last_error_ = error;
     return false;
@@ -60,6 +70,7 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
     channel_.reset();
     return false;
   }
+  if (created) std::this_thread::sleep_for(kSettleAfterFirstConnect);
   stub_ = v1::EnvService::NewStub(channel_);
   context_ = std::make_unique<grpc::ClientContext>();
   stream_ = stub_->Session(context_.get());

@@ -46,12 +46,13 @@ TEST(EnvSessionSpread, StreamsToAMultiAddressTargetAreSpreadEvenly) {
     target += (i ? "," : "") + std::string("127.0.0.1:") + std::to_string(servers.back()->port());
   }
 
+  // Like the trainer: every worker's stream opened back to back, then used.
   std::vector<std::unique_ptr<EnvSession>> sessions;
   for (int i = 0; i < 6; ++i) {
     sessions.push_back(std::make_unique<EnvSession>(target));
     ASSERT_TRUE(sessions.back()->Open(std::chrono::seconds(5))) << sessions.back()->last_error();
-    CreateEpisode(*sessions.back());
   }
+  for (auto& session : sessions) CreateEpisode(*session);
 
   std::vector<uint64_t> created;
   for (auto& server : servers) {
