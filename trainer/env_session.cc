@@ -11,12 +11,12 @@ namespace {
 // Sessions of one process to the same target (and security) share one
 // round_robin channel. A target that resolves to several addresses
 // (dns:///env-server:50051: one A record per replica) then gets each new
-// Session stream on the next replica, so the workers spread evenly. With a
+// Session stream on the next replica, so the workers spread out. With a
 // channel per session every stream goes wherever that channel connected
-// first (deploy/ measured 6 streams over 3 replicas: [1, 0, 5], [0, 4, 2];
-// shared: [2, 2, 2] each time). With one address this is pick_first. The
-// channel lives while a session holds it: when all let go, the next Open
-// gets a fresh one. `*created` tells whether this call made the channel.
+// first (docs/deploy.md: 6 streams over 3 replicas went [1, 0, 5], [0, 4, 2];
+// shared, with the settle below, they reach all three). With one address
+// this is pick_first. The channel lives while a session holds it: when all
+// let go, the next Open gets a fresh one. `*created` tells whether this call made the channel.
 std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
                                              const common::ClientSecurityOptions& security,
                                              const grpc::ChannelArguments& args,
