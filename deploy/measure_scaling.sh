@@ -22,6 +22,7 @@ TRAIN_WORKERS=${TRAIN_WORKERS:-6}
 TRAIN_EXTRA=${TRAIN_EXTRA:-}
 REPEATS=${REPEATS:-2}
 OUT=${OUT:-$(mktemp -d /tmp/aeropilot-scaling.XXXXXX)}
+mkdir -p "$OUT"
 PROJECT=aeropilot-scaling
 export AEROPILOT_IMAGE=${AEROPILOT_IMAGE:-aeropilot:latest} EVAL_PORT=0
 COMPOSE=(docker-compose --ansi never -f deploy/compose.yaml -p "$PROJECT")

@@ -56,7 +56,8 @@ teardown() {
   local rc=$?
   set +e
   if [[ $rc -ne 0 ]] && docker info >/dev/null 2>&1; then
-    log "failed with status $rc in step '$STEP'; last server logs:"
+    log "failed with status $rc in step '$STEP'; compose run output and last server logs:"
+    tail -20 "$WORK/compose-run.log" >&2 2>/dev/null
     "${COMPOSE[@]}" logs --tail 40 >&2 2>/dev/null
   fi
   if docker info >/dev/null 2>&1; then
@@ -145,7 +146,8 @@ log "all $((REPLICAS + 1)) containers healthy (grpc.health.v1)"
 # Every replica's own counters, read inside the compose network by name.
 replica_stats() {
   timeout 90 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
-    aeropilot-env-stats --host env-server --port 50051 --expect "$REPLICAS" --wait-s 30
+    aeropilot-env-stats --host env-server --port 50051 --expect "$REPLICAS" --wait-s 30 \
+    2>>"$WORK/compose-run.log"
 }
 STEP="stats before"
 replica_stats >"$WORK/stats-before.json" || fail "Stats of the replicas: $(cat "$WORK/stats-before.json")"
@@ -171,7 +173,7 @@ tail -2 "$WORK/train.log" | sed 's/^/    /' >&2
 STEP="stats after"
 replica_stats >"$WORK/stats-after.json" || fail "Stats of the replicas: $(cat "$WORK/stats-after.json")"
 timeout 60 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
-  cat "/var/lib/aeropilot/runs/$RUN_NAME/summary.json" >"$WORK/summary.json" ||
+  cat "/var/lib/aeropilot/runs/$RUN_NAME/summary.json" >"$WORK/summary.json" 2>>"$WORK/compose-run.log" ||
   fail "no summary.json in the runs volume"
 /usr/bin/python3 - "$WORK/stats-after.json" "$WORK/summary.json" "$REPLICAS" <<'EOF' || fail "load was not spread"
 import json, sys
@@ -198,11 +200,12 @@ STEP="evaluation"
 # starts stable).
 timeout 120 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
   aeropilot-evaluate --address eval-server:50051 --count 20 --seed 1000000 --timeout-s 100 \
-  --checkpoint "/var/lib/aeropilot/runs/$RUN_NAME/best_actor.apck" >"$WORK/eval-trained.json" ||
+  --checkpoint "/var/lib/aeropilot/runs/$RUN_NAME/best_actor.apck" >"$WORK/eval-trained.json" \
+  2>>"$WORK/compose-run.log" ||
   fail "evaluating the trained actor: $(cat "$WORK/eval-trained.json")"
 timeout 120 "${COMPOSE[@]}" run --rm --no-deps -T trainer \
   aeropilot-evaluate --address eval-server:50051 --count 20 --seed 1000000 --timeout-s 100 \
-  --baseline --min-fraction-stable 0.8 >"$WORK/eval-baseline.json" ||
+  --baseline --min-fraction-stable 0.8 >"$WORK/eval-baseline.json" 2>>"$WORK/compose-run.log" ||
   fail "evaluating the baseline: $(cat "$WORK/eval-baseline.json")"
 /usr/bin/python3 - "$WORK/eval-trained.json" "$WORK/eval-baseline.json" <<'EOF' || fail "evaluation results"
 import json, sys
