@@ -56,6 +56,7 @@ class EnvCore {
   uint32_t ReapExpired();
 
   Caller& unary_caller() { return unary_; }
+  int workers() const { return pool_.workers(); }
   uint32_t live_episodes() const { return registry_.live(); }
 
  private:

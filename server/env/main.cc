@@ -98,7 +98,7 @@ int main(int argc, char** argv) {
                "idle expiry {} s, {} worker threads",
                server.address(), config.limits.max_episodes,
                config.limits.max_episodes_per_session, config.limits.max_batch,
-               config.limits.idle_expiry_s, config.threads);
+               config.limits.idle_expiry_s, server.core().workers());
   spdlog::info("access: {}", aeropilot::common::DescribeServerSecurity(config.security));
   std::cout << "listening on " << server.address() << std::endl;
 

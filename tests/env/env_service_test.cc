@@ -255,7 +255,9 @@ TEST(EnvService, SameSeedGivesBitIdenticalTrajectories) {
     const auto rb = StepOk(b.stub(), StepAll(ib, action));
     ExpectSameResult(ra.results(0), ra.results(1));
     ExpectSameResult(ra.results(0), rb.results(0));
-    if (k == 199) EXPECT_TRUE(ra.results(0).truncated());
+    if (k == 199) {
+      EXPECT_TRUE(ra.results(0).truncated());
+    }
   }
   // Different seeds, different starts.
   v1::ResetResponse r1, r2;
@@ -450,8 +452,11 @@ TEST(EnvService, ConcurrentUnaryCallersOnDisjointAndSharedEpisodes) {
         grpc::ClientContext ctx;
         v1::StepResponse sr;
         const auto s = stub->Step(&ctx, StepAll(shared), &sr);
-        if (s.ok()) ++shared_steps;
-        else if (s.error_code() != grpc::StatusCode::FAILED_PRECONDITION) ++failures;
+        if (s.ok()) {
+          ++shared_steps;
+        } else if (s.error_code() != grpc::StatusCode::FAILED_PRECONDITION) {
+          ++failures;
+        }
       }
     });
   }

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "server/env/convert.h"
+#include "server/env/env_core.h"
 #include "server/env/env_server.h"
 #include "server/env/episode_registry.h"
 #include "server/env/thread_pool.h"
@@ -213,6 +214,125 @@ TEST(EnvConfig, AddressesAndLimitsAreValidated) {
   std::string error;
   EXPECT_FALSE(server.Start(&error));
   EXPECT_NE(error.find("address"), std::string::npos);
+}
+
+
+// EnvCore without gRPC under concurrent callers: streams creating, stepping,
+// closing and ending; unary callers racing on shared episodes (steps, resets,
+// closes); the reaper expiring idle ones. Meant for TSan/ASan builds too.
+TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
+  EnvServerConfig config;
+  config.threads = 2;
+  config.inline_batch = 4;  // make small batches use the pool too
+  config.limits.max_episodes = 2000;
+  config.limits.max_episodes_per_session = 300;
+  config.limits.idle_expiry_s = 0.05;
+  config.reaper_interval_s = 0.005;
+  EnvCore core(config);
+  std::atomic<int> unexpected{0};
+  const auto ok_or = [&](const grpc::Status& s, std::initializer_list<grpc::StatusCode> allowed) {
+    if (s.ok()) return true;
+    for (auto c : allowed) {
+      if (s.error_code() == c) return false;
+    }
+    ++unexpected;
+    ADD_FAILURE() << s.error_code() << " " << s.error_message();
+    return false;
+  };
+  const auto step_request = [](const std::vector<uint64_t>& ids) {
+    v1::StepRequest r;
+    for (uint64_t id : ids) {
+      auto* s = r.add_steps();
+      s->set_episode_id(id);
+      for (double a : {1.2, 0.01, 5.0, -0.25}) s->add_action(a);
+    }
+    return r;
+  };
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 3; ++t) {  // Session-like callers
+    threads.emplace_back([&, t] {
+      for (int round = 0; round < 20; ++round) {
+        Caller caller;
+        core.OpenSession(&caller);
+        v1::ResetRequest reset;
+        for (int i = 0; i < 40; ++i) reset.add_episodes()->mutable_options()->set_max_steps(5);
+        v1::ResetResponse rr;
+        if (!ok_or(core.Reset(reset, caller, &rr), {grpc::StatusCode::RESOURCE_EXHAUSTED})) {
+          core.EndSession(caller);
+          continue;
+        }
+        std::vector<uint64_t> ids;
+        for (const auto& e : rr.episodes()) ids.push_back(e.episode_id());
+        for (int k = 0; k < 5; ++k) {
+          v1::StepResponse sr;
+          ok_or(core.Step(step_request(ids), caller, &sr), {});
+        }
+        v1::StepResponse done;
+        ok_or(core.Step(step_request(ids), caller, &done),
+              {grpc::StatusCode::FAILED_PRECONDITION});
+        v1::CloseRequest close;
+        for (size_t i = 0; i < ids.size(); i += 2) close.add_episode_ids(ids[i]);
+        v1::CloseResponse cr;
+        ok_or(core.Close(close, caller, &cr), {});
+        if (cr.closed() != 20u) ++unexpected;
+        if (round % 2 == t % 2) {
+          core.EndSession(caller);  // frees the other 20
+        } else {
+          v1::CloseRequest rest;
+          for (uint64_t id : ids) rest.add_episode_ids(id);
+          ok_or(core.Close(rest, caller, &cr), {});
+          core.EndSession(caller);
+        }
+      }
+    });
+  }
+  // Unary callers sharing a pool of episodes: any of them may be stepped,
+  // reset or closed by another, or expire, at any time.
+  std::vector<uint64_t> shared;
+  {
+    v1::ResetRequest reset;
+    for (int i = 0; i < 64; ++i) reset.add_episodes();
+    v1::ResetResponse rr;
+    ASSERT_TRUE(core.Reset(reset, core.unary_caller(), &rr).ok());
+    for (const auto& e : rr.episodes()) shared.push_back(e.episode_id());
+  }
+  for (int t = 0; t < 3; ++t) {
+    threads.emplace_back([&, t] {
+      for (int k = 0; k < 300; ++k) {
+        const uint64_t a = shared[(k * 7 + t) % shared.size()];
+        const uint64_t b = shared[(k * 13 + 5 * t + 1) % shared.size()];
+        std::vector<uint64_t> ids = {a};
+        if (b != a) ids.push_back(b);
+        v1::StepResponse sr;
+        ok_or(core.Step(step_request(ids), core.unary_caller(), &sr),
+              {grpc::StatusCode::NOT_FOUND, grpc::StatusCode::FAILED_PRECONDITION});
+        if (k % 10 == t) {
+          v1::ResetRequest re;
+          re.add_episodes()->set_episode_id(a);
+          v1::ResetResponse rr;
+          ok_or(core.Reset(re, core.unary_caller(), &rr), {grpc::StatusCode::NOT_FOUND});
+        }
+        if (k % 50 == 49) {
+          v1::CloseRequest c;
+          c.add_episode_ids(b);
+          v1::CloseResponse cr;
+          ok_or(core.Close(c, core.unary_caller(), &cr), {});
+        }
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(unexpected.load(), 0);
+  // Whatever is left of the shared episodes expires; the streams freed theirs.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (core.live_episodes() > 0 && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(core.live_episodes(), 0u);
+  v1::StatsResponse stats;
+  core.Stats(&stats);
+  EXPECT_EQ(stats.live_sessions(), 0u);
+  EXPECT_GT(stats.env_steps(), 0u);
 }
 
 }  // namespace
