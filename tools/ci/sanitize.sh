@@ -8,9 +8,10 @@
 #
 # BUILD_DIR defaults to build-asan. Environment: JOBS (default nproc),
 # AEROPILOT_CC / AEROPILOT_CXX to pick the compiler (default: the system c++),
-# TARGETS (space-separated test targets to build instead of everything; pass
-# the matching `-- -R regex` to ctest, e.g.
-#   TARGETS="access_control_test env_server_access_test" tools/ci/sanitize.sh -- -R Access).
+# TARGETS (space-separated C++ test targets to build instead of everything;
+# only their tests run: ctest skips the *_NOT_BUILT placeholders of the
+# others and the Python tests, which need binaries a subset may not build), e.g.
+#   TARGETS="access_control_test env_server_access_test" tools/ci/sanitize.sh
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build_dir="build-asan"
@@ -41,4 +42,6 @@ here="$PWD/tools/ci"
 export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$here/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$here/lsan.supp:print_suppressions=0"
-(cd "$build_dir" && ctest --output-on-failure -j"$jobs" --timeout 600 "$@")
+subset=()
+[[ -n "${TARGETS:-}" ]] && subset=(-E "_NOT_BUILT|^python_")
+(cd "$build_dir" && ctest --output-on-failure -j"$jobs" --timeout 600 "${subset[@]}" "$@")
