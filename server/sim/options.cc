@@ -82,7 +82,9 @@ std::string ValidateEpisodeRequest(const EpisodeRequest& r) {
     for (int i = 0; i < kAeroCoefficientCount; ++i) {
       const double v = (*r.aero_scale)[i];
       if (!std::isfinite(v) || v < d.min || v > d.max) {
-        return OutOfRange(d, v, "[" + std::to_string(i) + "] (" + kAeroCoefficientNames[i] + ")");
+        std::ostringstream suffix;  // (operator+ chains trip a GCC 12 -Wrestrict false positive)
+        suffix << "[" << i << "] (" << kAeroCoefficientNames[i] << ")";
+        return OutOfRange(d, v, suffix.str());
       }
     }
   }
