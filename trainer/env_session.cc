@@ -83,7 +83,9 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
 
 void EnvSession::Broken(const std::string& what) {
   last_error_ = what + " on " + target_;
-  if (context_) context_->TryCancel();
+  // No TryCancel here: after a failed Read or Write the call is over and
+  // Finish returns its real status (UNAUTHENTICATED, UNAVAILABLE, ...); a
+  // cancel first would replace it with CANCELLED.
   if (stream_) {
     grpc::Status status = stream_->Finish();
     if (!status.ok()) last_error_ += " (" + status.error_message() + ")";
@@ -114,6 +116,7 @@ bool EnvSession::Receive(v1::SessionResponse* response) {
 bool EnvSession::Call(v1::SessionRequest* request, v1::SessionResponse* response) {
   if (!Send(request) || !Receive(response)) return false;
   if (response->request_id() != request->request_id()) {
+    if (context_) context_->TryCancel();  // the stream is alive: end it before Finish
     Broken("response id " + std::to_string(response->request_id()) + " for request " +
            std::to_string(request->request_id()));
     return false;

@@ -9,3 +9,8 @@ if(TARGET aeropilot_env)
     SOURCES env_server_access_test.cc test_certificates.cc
     LIBS aeropilot_env aeropilot_server_common aeropilot_health_proto)
 endif()
+if(TARGET aeropilot_env AND TARGET aeropilot_trainer)
+  aeropilot_test(trainer_access_test
+    SOURCES trainer_access_test.cc test_certificates.cc
+    LIBS aeropilot_trainer aeropilot_env aeropilot_server_common)
+endif()

@@ -1,0 +1,97 @@
+// The trainer's env connection (EnvSession) through access control: with the
+// token and TLS settings it trains against a protected env server; without
+// them its first call fails with the reason, not silently.
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "server/env/env_server.h"
+#include "tests/hardening/test_certificates.h"
+#include "trainer/env_session.h"
+
+namespace aeropilot::trainer {
+namespace {
+
+constexpr const char* kToken = "trainer-token-0123456789abcdef";
+
+class TrainerAccessTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    certs_ = new testing::TestCertificates;
+    std::string error;
+    ASSERT_TRUE(testing::MakeTestCertificates(certs_, &error)) << error;
+  }
+  static void TearDownTestSuite() {
+    testing::RemoveTestCertificates(*certs_);
+    delete certs_;
+  }
+  void SetUp() override {
+    env::EnvServerConfig config;
+    config.address = "127.0.0.1:0";
+    config.threads = 1;
+    config.security.tls_cert_file = certs_->server_pem;
+    config.security.tls_key_file = certs_->server_key;
+    config.security.auth_token = kToken;
+    server_ = std::make_unique<env::EnvServer>(config);
+    std::string error;
+    ASSERT_TRUE(server_->Start(&error)) << error;
+  }
+
+  // One Reset over a fresh session; false with the session's error.
+  bool ResetOne(const common::ClientSecurityOptions& security, std::string* error) {
+    EnvSession session(server_->address(), security);
+    if (!session.Open(std::chrono::seconds(3))) {
+      *error = session.last_error();
+      return false;
+    }
+    v1::SessionRequest request;
+    request.mutable_reset()->add_episodes();
+    v1::SessionResponse response;
+    const bool ok = session.Call(&request, &response);
+    *error = session.last_error();
+    return ok && response.reset().episodes_size() == 1;
+  }
+
+  static testing::TestCertificates* certs_;
+  std::unique_ptr<env::EnvServer> server_;
+};
+
+testing::TestCertificates* TrainerAccessTest::certs_ = nullptr;
+
+TEST_F(TrainerAccessTest, TlsAndTokenReachTheServer) {
+  common::ClientSecurityOptions security;
+  security.tls_ca_file = certs_->ca_pem;
+  security.auth_token = kToken;
+  std::string error;
+  EXPECT_TRUE(ResetOne(security, &error)) << error;
+}
+
+TEST_F(TrainerAccessTest, MissingTokenFailsWithUnauthenticated) {
+  common::ClientSecurityOptions security;
+  security.tls_ca_file = certs_->ca_pem;
+  std::string error;
+  EXPECT_FALSE(ResetOne(security, &error));
+  EXPECT_NE(error.find("authorization"), std::string::npos) << "[" << error << "]";
+  EXPECT_EQ(server_->core().live_episodes(), 0u);
+}
+
+TEST_F(TrainerAccessTest, PlaintextTrainerCannotConnectToTlsServer) {
+  common::ClientSecurityOptions security;
+  security.auth_token = kToken;
+  std::string error;
+  EXPECT_FALSE(ResetOne(security, &error));
+  EXPECT_FALSE(error.empty());
+}
+
+TEST_F(TrainerAccessTest, BadSettingsAreReportedByOpen) {
+  common::ClientSecurityOptions security;
+  security.tls_ca_file = "/nonexistent/ca.pem";
+  EnvSession session(server_->address(), security);
+  EXPECT_FALSE(session.Open(std::chrono::seconds(1)));
+  EXPECT_EQ(session.last_error().rfind("--tls-ca: cannot read", 0), 0u) << session.last_error();
+}
+
+}  // namespace
+}  // namespace aeropilot::trainer
