@@ -34,7 +34,9 @@ bool LoadClient::Open() {
   // One TCP connection per client, as 16 separate processes would have.
   args.SetInt("aeropilot.load_client", config_.client_index);
   args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  channel_ = grpc::CreateCustomChannel(config_.target, grpc::InsecureChannelCredentials(), args);
+  std::string error;
+  channel_ = common::CreateClientChannel(config_.target, config_.security, args, &error);
+  if (!channel_) return Fail(error);
   if (!channel_->WaitForConnected(std::chrono::system_clock::now() + config_.rpc_deadline)) {
     return Fail("cannot connect to " + config_.target);
   }

@@ -28,6 +28,8 @@
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "bench/load_client.h"
 #include "bench/load_server_process.h"
+#include "server/common/client_security.h"
+#include "server/common/security_flags.h"
 
 namespace {
 
@@ -79,8 +81,11 @@ json Percentiles(std::vector<float> v) {
           {"max_us", v.back()}};
 }
 
-bool LiveEpisodes(const std::string& target, uint64_t* live) {
-  auto channel = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
+bool LiveEpisodes(const std::string& target, const aeropilot::common::ClientSecurityOptions& security,
+                  uint64_t* live) {
+  std::string error;
+  auto channel = aeropilot::common::CreateClientChannel(target, security, {}, &error);
+  if (!channel) return false;
   auto stub = aeropilot::v1::EnvService::NewStub(channel);
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
@@ -118,6 +123,10 @@ int main(int argc, char** argv) {
   app.add_option("--flat-tolerance-kib", s.flat_tolerance_kib_per_episode, "Allowed RSS growth after close, KiB per episode")->capture_default_str();
   app.add_option("--out", s.out, "Write the JSON report here (settings included)");
   app.add_option("--server-log", s.server_log, "Server stderr")->capture_default_str();
+  // The client half; the server's flags go through --server-arg (e.g.
+  // --server-arg=--tls-cert=server.pem --server-arg=--auth-token-file=token).
+  aeropilot::common::ClientSecurityOptions security;
+  aeropilot::common::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
   if (s.episodes < s.clients) {
     std::cerr << "--episodes: must be at least --clients (" << s.clients << ")\n";
@@ -141,7 +150,9 @@ int main(int argc, char** argv) {
                         {"rounds", s.rounds},         {"later_round_s", s.later_round_s},
                         {"api", s.api},               {"seed", s.seed},
                         {"deadline_s", s.deadline_s}, {"server_args", server_args},
-                        {"server_bin", s.server_bin}, {"hardware_threads", std::thread::hardware_concurrency()}};
+                        {"server_bin", s.server_bin}, {"hardware_threads", std::thread::hardware_concurrency()},
+                        {"client_tls", security.uses_tls()},
+                        {"client_token", !security.auth_token.empty() || !security.auth_token_file.empty()}};
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const long rss_idle = server.RssKib();
   report["rss_kib_idle"] = rss_idle;
@@ -166,6 +177,7 @@ int main(int argc, char** argv) {
       config.seed = s.seed * 1000 + static_cast<uint64_t>(round) * s.clients + c;
       config.rpc_deadline = std::chrono::seconds(s.deadline_s);
       config.client_index = c;
+      config.security = security;
       clients.push_back(std::make_unique<LoadClient>(config));
     }
     json r;
@@ -173,7 +185,7 @@ int main(int argc, char** argv) {
     OnEveryClient(clients, [](LoadClient& c) { c.Open() && c.CreateEpisodes(); });
     r["create_s"] = std::chrono::duration<double>(Clock::now() - t_create).count();
     uint64_t live = 0;
-    if (LiveEpisodes(server.address(), &live)) r["live_episodes"] = live;
+    if (LiveEpisodes(server.address(), security, &live)) r["live_episodes"] = live;
     r["rss_kib_live"] = server.RssKib();
 
     const double seconds = round == 0 ? s.duration_s : s.later_round_s;
@@ -187,7 +199,7 @@ int main(int argc, char** argv) {
     OnEveryClient(clients, [](LoadClient& c) { c.CloseEpisodes(); });
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     uint64_t live_after = 0;
-    const bool stats_ok = LiveEpisodes(server.address(), &live_after);
+    const bool stats_ok = LiveEpisodes(server.address(), security, &live_after);
     all_closed = all_closed && stats_ok && live_after == 0;
     r["live_episodes_after_close"] = stats_ok ? json(live_after) : json(nullptr);
     const long rss_closed = server.RssKib();
