@@ -2,7 +2,6 @@
 
 #include <map>
 #include <mutex>
-#include <thread>
 
 namespace aeropilot::trainer {
 
@@ -40,6 +39,9 @@ std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
 // before the other connections are up all land there. The trainer opens its
 // workers' streams back to back (measured: all 6 streams on one of 3
 // replicas), so a new channel first gives the other addresses this long.
+// It must be a wait on the channel, not a sleep: with the synchronous API the
+// other handshakes only progress while some thread polls the channel
+// (GRPC_TRACE=round_robin showed them READY just after the picks).
 constexpr std::chrono::milliseconds kSettleAfterFirstConnect{200};
 
 }  // namespace
@@ -70,7 +72,11 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
     channel_.reset();
     return false;
   }
-  if (created) std::this_thread::sleep_for(kSettleAfterFirstConnect);
+  if (created) {
+    // Returns at the deadline (the state stays READY), polling meanwhile.
+    channel_->WaitForStateChange(GRPC_CHANNEL_READY,
+                                 std::chrono::system_clock::now() + kSettleAfterFirstConnect);
+  }
   stub_ = v1::EnvService::NewStub(channel_);
   context_ = std::make_unique<grpc::ClientContext>();
   stream_ = stub_->Session(context_.get());
