@@ -12,8 +12,9 @@
 
 # ---- build stage: Debian's -dev packages and the project's CMake -------------
 FROM debian:bookworm-slim AS build
-# The list of tools/install_deps.sh (gtest/benchmark included so the same
-# image can build the suite with --build-arg AEROPILOT_BUILD_TESTS=ON).
+# The C++ list of tools/install_deps.sh, gtest/benchmark included so the
+# build stage matches a developer machine (tests and benchmarks are not built
+# here: they need the shared reference data outside the build context).
 RUN apt-get update -q \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
       cmake g++ make pkg-config \
@@ -24,7 +25,6 @@ RUN apt-get update -q \
 
 # Images run on other machines: never -march=native here.
 ARG AEROPILOT_MARCH=x86-64-v2
-ARG AEROPILOT_BUILD_TESTS=OFF
 ARG JOBS=2
 # The programs the image ships (CMake target = binary name).
 ARG AEROPILOT_PROGRAMS="aeropilot-env-server aeropilot-eval-server aeropilot-train aeropilot-policy-eval aeropilot-health-probe aeropilot-env-stats aeropilot-evaluate"
@@ -32,7 +32,7 @@ WORKDIR /src
 COPY . /src
 RUN cmake -S /src -B /build -DCMAKE_BUILD_TYPE=Release \
       -DAEROPILOT_MARCH=${AEROPILOT_MARCH} \
-      -DAEROPILOT_BUILD_TESTS=${AEROPILOT_BUILD_TESTS} -DAEROPILOT_BUILD_BENCH=OFF \
+      -DAEROPILOT_BUILD_TESTS=OFF -DAEROPILOT_BUILD_BENCH=OFF \
  && cmake --build /build -j${JOBS} --target ${AEROPILOT_PROGRAMS} \
  && mkdir -p /out/bin \
  && for p in ${AEROPILOT_PROGRAMS}; do cp /build/bin/$p /out/bin/; done \
