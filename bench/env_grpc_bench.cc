@@ -1,6 +1,7 @@
 // Env-steps per second through gRPC against in-process stepping, in one run:
 //   in-process sim::Episode::Step (1 thread, and over the server's thread pool),
-//   unary Step of 1 episode (with p50/p99 latency), unary Step batches of 1,
+//   unary Stats (the floor of a call: no stepping), unary Step of 1 episode
+//   (with p50/p99 latency), unary Step batches of 1,
 //   16, 256 and 4096 episodes, Session streams (1 episode for latency; batched,
 //   1 and 2 streams).
 // Prints a table and the ratio of the best gRPC path to in-process stepping.
@@ -236,6 +237,28 @@ class UnaryBatch final : public Case {
   int k_ = 0;
 };
 
+// The floor of a unary call on this machine: Stats, which does no work.
+class UnaryStats final : public Case {
+ public:
+  explicit UnaryStats(v1::EnvService::Stub& stub) : Case("unary Stats (no stepping)", true),
+                                                    stub_(stub) {}
+  int64_t Run(double seconds) override {
+    const auto end = Deadline(seconds);
+    while (Clock::now() < end) {
+      const auto t0 = Clock::now();
+      grpc::ClientContext ctx;
+      const grpc::Status s = stub_.Stats(&ctx, v1::StatsRequest{}, &resp_);
+      if (!s.ok()) Fail("Stats", s.error_message());
+      Record(Seconds(Clock::now() - t0) * 1e6);
+    }
+    return 0;  // no env-steps
+  }
+
+ private:
+  v1::EnvService::Stub& stub_;
+  v1::StatsResponse resp_;
+};
+
 // `streams` Session streams with n episodes each, stepping in lockstep (the
 // next request after the response, as a trainer that needs the observation).
 class SessionBatch final : public Case {
@@ -383,6 +406,7 @@ int main(int argc, char** argv) {
   };
   cases.push_back(std::make_unique<InProcessSingle>());
   cases.push_back(std::make_unique<InProcessPool>(workers));
+  if (wanted("unary Stats")) cases.push_back(std::make_unique<UnaryStats>(*stub));
   if (wanted("unary Step, 1 episode")) cases.push_back(std::make_unique<UnaryBatch>(*stub, 1, true));
   for (int n : {1, 16, 256, 4096}) {
     if (wanted("unary Step batch " + std::to_string(n))) {
@@ -418,9 +442,13 @@ int main(int argc, char** argv) {
   std::printf("%-28s %12s %9s %11s %8s\n", "case", "env-steps/s", "us/step", "cpu us/step",
               "per CPU");
   for (const auto& c : cases) {
-    std::printf("%-28s %12.0f %9.3f %11.3f %7.0f%%", c->name().c_str(), c->steps_per_s(),
-                1e6 / c->steps_per_s(), c->cpu_us_per_step(),
-                100 * cases[0]->cpu_us_per_step() / c->cpu_us_per_step());
+    if (c->steps_per_s() > 0) {
+      std::printf("%-28s %12.0f %9.3f %11.3f %7.0f%%", c->name().c_str(), c->steps_per_s(),
+                  1e6 / c->steps_per_s(), c->cpu_us_per_step(),
+                  100 * cases[0]->cpu_us_per_step() / c->cpu_us_per_step());
+    } else {
+      std::printf("%-28s %12s %9s %11s %8s", c->name().c_str(), "-", "-", "-", "-");
+    }
     if (c->has_latency()) {
       std::printf("   p50 %6.1f us  p99 %7.1f us  mean %6.1f us", c->Percentile(0.5),
                   c->Percentile(0.99), c->MeanCallUs());
@@ -432,6 +460,7 @@ int main(int argc, char** argv) {
   const Case* best = nullptr;      // by wall-clock throughput
   const Case* cheapest = nullptr;  // by CPU per env-step
   for (size_t i = 2; i < cases.size(); ++i) {
+    if (cases[i]->steps_per_s() <= 0) continue;
     if (!best || cases[i]->steps_per_s() > best->steps_per_s()) best = cases[i].get();
     if (!cheapest || cases[i]->cpu_us_per_step() < cheapest->cpu_us_per_step()) {
       cheapest = cases[i].get();
@@ -458,8 +487,8 @@ int main(int argc, char** argv) {
         << ",\n  \"cases\": [\n";
     for (size_t i = 0; i < cases.size(); ++i) {
       const Case& c = *cases[i];
-      out << "    {\"name\": \"" << c.name() << "\", \"steps_per_s\": " << c.steps_per_s()
-          << ", \"cpu_us_per_step\": " << c.cpu_us_per_step();
+      out << "    {\"name\": \"" << c.name() << "\", \"steps_per_s\": " << c.steps_per_s();
+      if (c.steps_per_s() > 0) out << ", \"cpu_us_per_step\": " << c.cpu_us_per_step();
       if (c.has_latency()) {
         out << ", \"p50_us\": " << c.Percentile(0.5) << ", \"p99_us\": " << c.Percentile(0.99)
             << ", \"mean_us\": " << c.MeanCallUs();
