@@ -47,8 +47,9 @@ std::span<const Dimension> ObservationSpace(ActionMode mode) {
 std::string ValidateAction(ActionMode mode, std::span<const double> action,
                            const std::string& field) {
   const auto space = ActionSpace(mode);
-  std::ostringstream s;
+  // The stream is built only on the error paths: this runs on every step.
   if (action.size() != space.size()) {
+    std::ostringstream s;
     s << field << ": expected " << space.size() << " values ("
       << (mode == ActionMode::kFin ? "delta_c" : "K_DC, K_A, K_I, K_g") << "), got "
       << action.size();
@@ -56,6 +57,7 @@ std::string ValidateAction(ActionMode mode, std::span<const double> action,
   }
   for (size_t i = 0; i < action.size(); ++i) {
     if (!std::isfinite(action[i])) {
+      std::ostringstream s;
       s << field << "[" << i << "] (" << space[i].name << "): must be finite, got " << action[i];
       return s.str();
     }
