@@ -94,6 +94,9 @@ bool EnvServer::Start(std::string* error) {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(config_.address, credentials, &port_);
+  // No SO_REUSEPORT (gRPC sets it by default on Linux): a second server on a
+  // port already taken fails to start instead of silently sharing the port.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(service_.get());
   const int max_bytes = static_cast<int>(config_.limits.max_message_bytes);
   builder.SetMaxReceiveMessageSize(max_bytes);
@@ -104,7 +107,8 @@ bool EnvServer::Start(std::string* error) {
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
   server_ = builder.BuildAndStart();
   if (!server_ || port_ == 0) {
-    *error = "cannot listen on " + config_.address;
+    *error = "cannot listen on " + config_.address +
+             " (port already in use, or not an address of this host)";
     server_.reset();
     return false;
   }

@@ -79,11 +79,16 @@ int main(int argc, char** argv) {
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(address, creds, &port);
+  // No SO_REUSEPORT (gRPC's default on Linux): a port already taken is an
+  // error at start, not a port silently shared with another server.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxSendMessageSize(max_message_mb * 1024 * 1024);
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
-    spdlog::error("--address: cannot listen on {}", address);
+    spdlog::error("--address: cannot listen on {} (port already in use, or not an address of "
+                  "this host)",
+                  address);
     return 1;
   }
   // "listening on HOST:PORT" with the bound port (scripts and tests parse it).

@@ -1,22 +1,18 @@
 // The server around the service: grpc.health.v1 (SERVING, NOT_SERVING at
 // shutdown), server reflection, and the aeropilot-env-server binary (port 0
 // and the "listening on" line, flags, config file, SIGTERM -> exit 0).
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
 #include <regex>
+#include <set>
 
 #include <grpcpp/generic/generic_stub.h>
 
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "tests/env/env_test_util.h"
-
-extern char** environ;
+#include "tests/env/server_process.h"
 
 namespace aeropilot::env::testing {
 namespace {
@@ -101,60 +97,10 @@ TEST(EnvReflection, ListsTheEnvService) {
 }
 
 // The binary, started with a pipe on its stdout.
-class ServerProcess {
+class ServerProcess : public ::aeropilot::testing::ServerProcess {
  public:
-  explicit ServerProcess(std::vector<std::string> args) {
-    const std::string binary = std::string(AEROPILOT_BINARY_DIR) + "/bin/aeropilot-env-server";
-    args.insert(args.begin(), binary);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    int fds[2];
-    EXPECT_EQ(pipe(fds), 0);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
-    posix_spawn_file_actions_addclose(&actions, fds[0]);
-    EXPECT_EQ(posix_spawn(&pid_, binary.c_str(), &actions, nullptr, argv.data(), environ), 0);
-    posix_spawn_file_actions_destroy(&actions);
-    close(fds[1]);
-    out_ = fdopen(fds[0], "r");
-  }
-  ~ServerProcess() {
-    if (pid_ > 0 && !reaped_) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (out_) fclose(out_);
-  }
-  // The first stdout line ("" at EOF).
-  std::string Line() {
-    char buf[512];
-    if (!fgets(buf, sizeof buf, out_)) return "";
-    std::string s(buf);
-    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
-    return s;
-  }
-  void Signal(int sig) { kill(pid_, sig); }
-  // Exit status (-1: did not exit normally within the timeout).
-  int Wait(std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    int status = 0;
-    while (std::chrono::steady_clock::now() < end) {
-      const pid_t r = waitpid(pid_, &status, WNOHANG);
-      if (r == pid_) {
-        reaped_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  bool reaped_ = false;
-  FILE* out_ = nullptr;
+  explicit ServerProcess(std::vector<std::string> args)
+      : ::aeropilot::testing::ServerProcess("aeropilot-env-server", std::move(args)) {}
 };
 
 std::string ListeningAddress(ServerProcess& p) {
@@ -176,6 +122,8 @@ TEST(EnvServerBinary, PortZeroServesAndSigtermDrainsThenExitsZero) {
                    "--max-batch", "77", "--server-id", "bin-test"});
   const std::string address = ListeningAddress(p);
   ASSERT_FALSE(address.empty());
+  // The port printed is the one it listens on, and the only one.
+  EXPECT_EQ(p.ListeningPorts(), std::set<int>{std::stoi(address.substr(address.rfind(':') + 1))});
   auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
   auto stub = v1::EnvService::NewStub(channel);
   {
@@ -235,6 +183,27 @@ TEST(EnvServerBinary, BadSettingsExitNonZero) {
     ServerProcess p({"--no-such-flag"});
     EXPECT_NE(p.Wait(), 0);
   }
+}
+
+TEST(EnvServerBinary, SecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
+  ServerProcess first({"--address", "127.0.0.1:0", "--log-level", "warn",
+                       "--shutdown-grace-s", "0.5"});
+  const std::string address = ListeningAddress(first);
+  ASSERT_FALSE(address.empty());
+  // With gRPC's default (SO_REUSEPORT) the second would share the port and serve.
+  ServerProcess second({"--address", address, "--log-level", "warn"});
+  EXPECT_EQ(second.Line(), "");  // never "listening on ..."
+  EXPECT_EQ(second.Wait(), 1);
+  EXPECT_NE(second.Stderr().find("cannot listen on " + address), std::string::npos)
+      << second.Stderr();
+  // The first one still serves, alone.
+  auto stub = v1::EnvService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  v1::GetSpecResponse spec;
+  EXPECT_TRUE(stub->GetSpec(&ctx, {}, &spec).ok());
+  first.Signal(SIGTERM);
+  EXPECT_EQ(first.Wait(), 0);
 }
 
 }  // namespace
