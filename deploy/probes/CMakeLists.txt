@@ -1,6 +1,7 @@
 # Small gRPC clients for deployments: a grpc.health.v1 probe (the image's
 # HEALTHCHECK), a per-replica EnvService.Stats reader and a one-call
-# EvalService check (deploy/test.sh).
+# EvalService check (deploy/test.sh). All take the client security flags of
+# aeropilot-train (server/common: TLS, mTLS, bearer token).
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(health_proto ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto)
 set(health_base ${gen_dir}/grpc/health/v1/health)
@@ -23,7 +24,8 @@ target_compile_options(aeropilot_health_proto PRIVATE -w)
 
 add_library(aeropilot_deploy_probes health_check.cc resolve_addresses.cc)
 target_include_directories(aeropilot_deploy_probes PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_deploy_probes PUBLIC aeropilot_health_proto gRPC::grpc++)
+target_link_libraries(aeropilot_deploy_probes PUBLIC aeropilot_health_proto aeropilot_server_common
+                      gRPC::grpc++)
 
 add_executable(aeropilot-health-probe health_probe_main.cc)
 target_link_libraries(aeropilot-health-probe PRIVATE aeropilot_deploy_probes CLI11::CLI11)
@@ -32,7 +34,6 @@ add_executable(aeropilot-env-stats env_stats_main.cc)
 target_link_libraries(aeropilot-env-stats PRIVATE aeropilot_deploy_probes aeropilot_proto
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
 
-
 add_executable(aeropilot-evaluate evaluate_main.cc)
-target_link_libraries(aeropilot-evaluate PRIVATE aeropilot_proto CLI11::CLI11
+target_link_libraries(aeropilot-evaluate PRIVATE aeropilot_deploy_probes aeropilot_proto CLI11::CLI11
                       nlohmann_json::nlohmann_json)

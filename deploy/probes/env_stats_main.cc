@@ -2,7 +2,10 @@
 // EnvService.Stats counters and prints them as one JSON array, so a
 // deployment check can see from the servers' own counters that each replica
 // served episodes. Waits (up to --wait-s) until at least --expect replicas
-// resolve and all of them answer.
+// resolve and all of them answer. Takes the client security flags of
+// aeropilot-train (TLS, mTLS, bearer token; Stats needs the token when the
+// servers ask for one). Exit 0: enough replicas answered; 1: not; 2: bad
+// security settings.
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
@@ -14,7 +17,10 @@
 #include <vector>
 
 #include "aeropilot/v1/env.grpc.pb.h"
+#include "deploy/probes/health_check.h"
 #include "deploy/probes/resolve_addresses.h"
+#include "server/common/client_security.h"
+#include "server/common/security_flags.h"
 
 namespace {
 
@@ -23,19 +29,27 @@ struct Poll {
   std::string problem;  // empty: every resolved replica answered
 };
 
-Poll PollOnce(const std::string& host, int port, int timeout_ms) {
+Poll PollOnce(const std::string& host, int port, int timeout_ms,
+              const aeropilot::common::ClientSecurityOptions& security) {
   Poll poll;
   const auto addresses = aeropilot::deploy::ResolveAddresses(host, port, &poll.problem);
   for (const auto& address : addresses) {
-    auto stub = aeropilot::v1::EnvService::NewStub(
-        grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+    std::string error;
+    auto channel =
+        aeropilot::common::CreateClientChannel(address, security, grpc::ChannelArguments(), &error);
+    if (!channel) {  // checked before the first poll; files may change meanwhile
+      poll.problem = error;
+      continue;
+    }
+    auto stub = aeropilot::v1::EnvService::NewStub(channel);
     grpc::ClientContext context;
     context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(timeout_ms));
     context.set_wait_for_ready(true);
     aeropilot::v1::StatsResponse stats;
     const grpc::Status status = stub->Stats(&context, aeropilot::v1::StatsRequest{}, &stats);
     if (!status.ok()) {
-      poll.problem = address + ": Stats failed: " + status.error_message();
+      poll.problem = address + ": Stats failed: code " + std::to_string(status.error_code()) +
+                     ": " + status.error_message() + aeropilot::deploy::ConnectionHint(channel);
       continue;
     }
     poll.replicas.push_back({{"address", address},
@@ -72,12 +86,26 @@ int main(int argc, char** argv) {
   app.add_option("--timeout-ms", timeout_ms, "deadline of each Stats call")
       ->check(CLI::Range(1, 600000))
       ->capture_default_str();
+  aeropilot::common::ClientSecurityOptions security;
+  aeropilot::common::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
+
+  // Each replica is called by its IP address, so by default the server
+  // certificate is checked against --host, the name clients use.
+  if (security.uses_tls() && security.tls_server_name.empty()) security.tls_server_name = host;
+  {
+    std::string error;
+    if (!aeropilot::common::CreateClientChannel(host + ":" + std::to_string(port), security,
+                                                grpc::ChannelArguments(), &error)) {
+      std::fprintf(stderr, "aeropilot-env-stats: %s\n", error.c_str());
+      return 2;
+    }
+  }
 
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
   Poll poll;
   for (;;) {
-    poll = PollOnce(host, port, timeout_ms);
+    poll = PollOnce(host, port, timeout_ms, security);
     const bool enough = poll.problem.empty() && static_cast<int>(poll.replicas.size()) >= expect;
     if (enough || std::chrono::steady_clock::now() >= give_up) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(500));

@@ -2,7 +2,9 @@
 // (the runtime image has no Python): sends a trainer actor checkpoint as
 // bytes, or asks for the shipped baseline, over `--count` envelope starts and
 // prints the summary as JSON. Exit 0 when the call succeeds (and, with
-// --min-fraction-stable, enough episodes stayed stable); 1 otherwise.
+// --min-fraction-stable, enough episodes stayed stable); 1 otherwise; 2 on bad
+// security settings. Takes the client security flags of aeropilot-train (TLS,
+// mTLS, bearer token).
 // The project's full report CLI is the place for figures and margins; this is
 // the deployment check that the eval server works on what the trainer wrote.
 #include <CLI/CLI.hpp>
@@ -16,6 +18,9 @@
 #include <string>
 
 #include "aeropilot/v1/eval.grpc.pb.h"
+#include "deploy/probes/health_check.h"
+#include "server/common/client_security.h"
+#include "server/common/security_flags.h"
 
 int main(int argc, char** argv) {
   std::string address = "127.0.0.1:50052";
@@ -43,6 +48,8 @@ int main(int argc, char** argv) {
   app.add_option("--min-fraction-stable", min_fraction_stable,
                  "fail unless at least this fraction of episodes is stable (default: no check)")
       ->check(CLI::Range(0.0, 1.0));
+  aeropilot::common::ClientSecurityOptions security;
+  aeropilot::common::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
   if (checkpoint.empty() && !baseline) {
     std::fprintf(stderr, "aeropilot-evaluate: give --checkpoint FILE or --baseline\n");
@@ -69,8 +76,13 @@ int main(int argc, char** argv) {
 
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);
-  auto stub = aeropilot::v1::EvalService::NewStub(
-      grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+  std::string channel_error;
+  auto channel = aeropilot::common::CreateClientChannel(address, security, args, &channel_error);
+  if (!channel) {
+    std::fprintf(stderr, "aeropilot-evaluate: %s\n", channel_error.c_str());
+    return 2;
+  }
+  auto stub = aeropilot::v1::EvalService::NewStub(channel);
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() +
                        std::chrono::milliseconds(static_cast<long>(timeout_s * 1000)));
@@ -87,7 +99,9 @@ int main(int argc, char** argv) {
   }
   const grpc::Status status = reader->Finish();
   if (!status.ok()) {
-    std::fprintf(stderr, "aeropilot-evaluate: Evaluate failed: %s\n", status.error_message().c_str());
+    std::fprintf(stderr, "aeropilot-evaluate: Evaluate failed: code %d: %s%s\n",
+                 static_cast<int>(status.error_code()), status.error_message().c_str(),
+                 aeropilot::deploy::ConnectionHint(channel).c_str());
     return 1;
   }
   if (!have_result) {

@@ -6,12 +6,21 @@
 
 namespace aeropilot::deploy {
 
-HealthResult CheckHealth(const std::string& target, const std::string& service,
+std::string ConnectionHint(const std::shared_ptr<grpc::Channel>& channel) {
+  // A call that waited for the server and still has no READY connection
+  // never got through the handshake (TRANSIENT_FAILURE, or still CONNECTING
+  // when the deadline came).
+  if (channel->GetState(false) == GRPC_CHANNEL_READY) return "";
+  return " (no connection: server down or unreachable, or a TLS mismatch: plaintext client "
+         "against a TLS server, server certificate not signed by --tls-ca, or issued for "
+         "another name than the target / --tls-server-name)";
+}
+
+HealthResult CheckHealth(const std::shared_ptr<grpc::Channel>& channel, const std::string& service,
                          std::chrono::milliseconds timeout) {
   using grpc::health::v1::HealthCheckRequest;
   using grpc::health::v1::HealthCheckResponse;
 
-  auto channel = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
   auto stub = grpc::health::v1::Health::NewStub(channel);
 
   grpc::ClientContext context;
@@ -26,12 +35,21 @@ HealthResult CheckHealth(const std::string& target, const std::string& service,
   const grpc::Status status = stub->Check(&context, request, &response);
   if (!status.ok()) {
     return {false, "rpc failed: code " + std::to_string(status.error_code()) + ": " +
-                       status.error_message()};
+                       status.error_message() + ConnectionHint(channel)};
   }
   if (response.status() != HealthCheckResponse::SERVING) {
     return {false, "status " + HealthCheckResponse::ServingStatus_Name(response.status())};
   }
   return {true, ""};
+}
+
+HealthResult CheckHealth(const std::string& target, const std::string& service,
+                         std::chrono::milliseconds timeout,
+                         const common::ClientSecurityOptions& security) {
+  std::string error;
+  auto channel = common::CreateClientChannel(target, security, grpc::ChannelArguments(), &error);
+  if (!channel) return {false, error, true};
+  return CheckHealth(channel, service, timeout);
 }
 
 }  // namespace aeropilot::deploy
