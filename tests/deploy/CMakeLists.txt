@@ -1,1 +1,17 @@
-aeropilot_test(deploy_probes_test SOURCES probes_test.cc LIBS aeropilot_deploy_probes aeropilot_env)
+# The probes in-process (health check, address resolution) and as the built
+# binaries against TLS + token env and eval servers. Like aeropilot_test(),
+# plus the probe binaries as dependencies and a "deploy." prefix on the test
+# names (ctest -R deploy).
+add_executable(deploy_probes_test probes_test.cc
+               ${PROJECT_SOURCE_DIR}/tests/hardening/test_certificates.cc)
+target_link_libraries(deploy_probes_test PRIVATE
+  aeropilot_deploy_probes aeropilot_env aeropilot_eval_service aeropilot_server_common
+  nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+add_dependencies(deploy_probes_test aeropilot-health-probe aeropilot-env-stats aeropilot-evaluate)
+target_compile_definitions(deploy_probes_test PRIVATE
+  AEROPILOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  AEROPILOT_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  AEROPILOT_HEALTH_PROBE="$<TARGET_FILE:aeropilot-health-probe>"
+  AEROPILOT_ENV_STATS="$<TARGET_FILE:aeropilot-env-stats>"
+  AEROPILOT_EVALUATE="$<TARGET_FILE:aeropilot-evaluate>")
+gtest_discover_tests(deploy_probes_test TEST_PREFIX "deploy." DISCOVERY_TIMEOUT 60)
