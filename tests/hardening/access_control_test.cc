@@ -13,7 +13,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "server/common/client_security.h"
 #include "server/common/server_security.h"
-#include "tests/hardening/test_certificates.h"
+#include "tests/hardening/secure_server_fixture.h"
 
 namespace aeropilot::common {
 namespace {
@@ -32,17 +32,8 @@ class AlwaysServing : public Health::Service {
   }
 };
 
-class AccessControlTest : public ::testing::Test {
+class AccessControlTest : public testing::CertificateTest {
  protected:
-  static void SetUpTestSuite() {
-    certs_ = new testing::TestCertificates;
-    std::string error;
-    ASSERT_TRUE(testing::MakeTestCertificates(certs_, &error)) << error;
-  }
-  static void TearDownTestSuite() {
-    testing::RemoveTestCertificates(*certs_);
-    delete certs_;
-  }
   void TearDown() override {
     if (server_) server_->Shutdown(std::chrono::system_clock::now());
   }
@@ -92,24 +83,9 @@ class AccessControlTest : public ::testing::Test {
     return v1::EnvService::NewStub(channel)->GetSpec(&context, request, &response);
   }
 
-  ServerSecurityOptions TlsServer() const {
-    ServerSecurityOptions options;
-    options.tls_cert_file = certs_->server_pem;
-    options.tls_key_file = certs_->server_key;
-    return options;
-  }
-  ClientSecurityOptions TlsClient() const {
-    ClientSecurityOptions options;
-    options.tls_ca_file = certs_->ca_pem;
-    return options;
-  }
-
-  static testing::TestCertificates* certs_;
   AlwaysServing health_;
   std::unique_ptr<grpc::Server> server_;
 };
-
-testing::TestCertificates* AccessControlTest::certs_ = nullptr;
 
 TEST_F(AccessControlTest, PlaintextWithoutTokenServesEveryone) {
   const std::string target = Serve({});

@@ -14,24 +14,15 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "server/common/client_security.h"
 #include "server/env/env_server.h"
-#include "tests/hardening/test_certificates.h"
+#include "tests/hardening/secure_server_fixture.h"
 
 namespace aeropilot::env {
 namespace {
 
 constexpr const char* kToken = "env-server-token-0123456789abcdef";
 
-class EnvServerAccessTest : public ::testing::Test {
+class EnvServerAccessTest : public testing::CertificateTest {
  protected:
-  static void SetUpTestSuite() {
-    certs_ = new testing::TestCertificates;
-    std::string error;
-    ASSERT_TRUE(testing::MakeTestCertificates(certs_, &error)) << error;
-  }
-  static void TearDownTestSuite() {
-    testing::RemoveTestCertificates(*certs_);
-    delete certs_;
-  }
 
   void Start(const common::ServerSecurityOptions& security) {
     EnvServerConfig config;
@@ -64,12 +55,9 @@ class EnvServerAccessTest : public ::testing::Test {
     return Stub(security)->GetSpec(&context, request, &response);
   }
 
-  static testing::TestCertificates* certs_;
   std::unique_ptr<EnvServer> server_;
   std::vector<std::shared_ptr<grpc::Channel>> channels_;
 };
-
-testing::TestCertificates* EnvServerAccessTest::certs_ = nullptr;
 
 common::ClientSecurityOptions WithToken(const char* token) {
   common::ClientSecurityOptions options;
@@ -140,14 +128,11 @@ TEST_F(EnvServerAccessTest, HealthAnswersProbesWithoutToken) {
 }
 
 TEST_F(EnvServerAccessTest, MutualTlsServer) {
-  common::ServerSecurityOptions security;
-  security.tls_cert_file = certs_->server_pem;
-  security.tls_key_file = certs_->server_key;
+  common::ServerSecurityOptions security = TlsServer();
   security.tls_client_ca_file = certs_->ca_pem;
   Start(security);
   EXPECT_EQ(GetSpec({}).error_code(), grpc::StatusCode::UNAVAILABLE);
-  common::ClientSecurityOptions no_cert;
-  no_cert.tls_ca_file = certs_->ca_pem;
+  common::ClientSecurityOptions no_cert = TlsClient();
   EXPECT_EQ(GetSpec(no_cert).error_code(), grpc::StatusCode::UNAVAILABLE);
   common::ClientSecurityOptions member = no_cert;
   member.tls_cert_file = certs_->client_pem;

@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "server/env/env_server.h"
-#include "tests/hardening/test_certificates.h"
+#include "tests/hardening/secure_server_fixture.h"
 #include "trainer/env_session.h"
 
 namespace aeropilot::trainer {
@@ -16,23 +16,13 @@ namespace {
 
 constexpr const char* kToken = "trainer-token-0123456789abcdef";
 
-class TrainerAccessTest : public ::testing::Test {
+class TrainerAccessTest : public testing::CertificateTest {
  protected:
-  static void SetUpTestSuite() {
-    certs_ = new testing::TestCertificates;
-    std::string error;
-    ASSERT_TRUE(testing::MakeTestCertificates(certs_, &error)) << error;
-  }
-  static void TearDownTestSuite() {
-    testing::RemoveTestCertificates(*certs_);
-    delete certs_;
-  }
   void SetUp() override {
     env::EnvServerConfig config;
     config.address = "127.0.0.1:0";
     config.threads = 1;
-    config.security.tls_cert_file = certs_->server_pem;
-    config.security.tls_key_file = certs_->server_key;
+    config.security = TlsServer();
     config.security.auth_token = kToken;
     server_ = std::make_unique<env::EnvServer>(config);
     std::string error;
@@ -54,23 +44,18 @@ class TrainerAccessTest : public ::testing::Test {
     return ok && response.reset().episodes_size() == 1;
   }
 
-  static testing::TestCertificates* certs_;
   std::unique_ptr<env::EnvServer> server_;
 };
 
-testing::TestCertificates* TrainerAccessTest::certs_ = nullptr;
-
 TEST_F(TrainerAccessTest, TlsAndTokenReachTheServer) {
-  common::ClientSecurityOptions security;
-  security.tls_ca_file = certs_->ca_pem;
+  common::ClientSecurityOptions security = TlsClient();
   security.auth_token = kToken;
   std::string error;
   EXPECT_TRUE(ResetOne(security, &error)) << error;
 }
 
 TEST_F(TrainerAccessTest, MissingTokenFailsWithUnauthenticated) {
-  common::ClientSecurityOptions security;
-  security.tls_ca_file = certs_->ca_pem;
+  common::ClientSecurityOptions security = TlsClient();
   std::string error;
   EXPECT_FALSE(ResetOne(security, &error));
   EXPECT_NE(error.find("authorization"), std::string::npos) << "[" << error << "]";

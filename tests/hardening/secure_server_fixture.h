@@ -1,0 +1,47 @@
+// The set-up the TLS / token tests share: a gtest fixture whose test suite
+// makes one set of throw-away certificates (test_certificates.h) before its
+// first test and removes them after its last, plus the security options of a
+// TLS server with the test server certificate and of a client trusting the CA.
+#pragma once
+
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "server/common/client_security.h"
+#include "server/common/server_security.h"
+#include "tests/hardening/test_certificates.h"
+
+namespace aeropilot::testing {
+
+class CertificateTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    certs_ = new TestCertificates;
+    std::string error;
+    ASSERT_TRUE(MakeTestCertificates(certs_, &error)) << error;
+  }
+  static void TearDownTestSuite() {
+    RemoveTestCertificates(*certs_);
+    delete certs_;
+    certs_ = nullptr;
+  }
+
+  // TLS with the test server certificate (localhost / 127.0.0.1), no token.
+  static common::ServerSecurityOptions TlsServer() {
+    common::ServerSecurityOptions options;
+    options.tls_cert_file = certs_->server_pem;
+    options.tls_key_file = certs_->server_key;
+    return options;
+  }
+  // A TLS client trusting the test CA, no client certificate, no token.
+  static common::ClientSecurityOptions TlsClient() {
+    common::ClientSecurityOptions options;
+    options.tls_ca_file = certs_->ca_pem;
+    return options;
+  }
+
+  static inline TestCertificates* certs_ = nullptr;
+};
+
+}  // namespace aeropilot::testing
