@@ -34,6 +34,19 @@ std::string Field(const char* list, int i, const char* member) {
   return s;
 }
 
+// RESOURCE_EXHAUSTED for a request of `n` items in `list` over the limit.
+grpc::Status BatchTooLarge(const char* list, int n, uint32_t max_batch) {
+  return Exhausted(std::string(list) + ": " + std::to_string(n) +
+                   " items exceed the batch limit of " + std::to_string(max_batch));
+}
+
+// INVALID_ARGUMENT for item `dup` of `list` repeating the id of item `first`.
+grpc::Status DuplicateInBatch(const char* list, int dup, EpisodeId id, int first) {
+  return Invalid(Field(list, dup, "episode_id") + ": episode " + std::to_string(id) +
+                 " appears more than once in the batch (also " + list + "[" +
+                 std::to_string(first) + "]); each episode at most once per request");
+}
+
 // NOT_FOUND for an id that is not a live episode of this caller.
 grpc::Status NotFound(const std::string& field, EpisodeId id, Lookup why, const Caller& caller,
                       double idle_expiry_s) {
@@ -215,8 +228,7 @@ grpc::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
   const int n = request.steps_size();
   if (n == 0) return Invalid("steps: empty batch (send at least one episode_id and action)");
   if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
-    return Exhausted("steps: " + std::to_string(n) + " items exceed the batch limit of " +
-                     std::to_string(config_.limits.max_batch));
+    return BatchTooLarge("steps", n, config_.limits.max_batch);
   }
   thread_local StepScratch scratch;
   auto& slots = scratch.slots;
@@ -235,10 +247,7 @@ grpc::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
     for (int i = 0; i < n; ++i) ids[i] = {request.steps(i).episode_id(), i};
     const auto [dup, first] = FindDuplicate(ids);
     if (dup >= 0) {
-      return Invalid(Field("steps", dup, "episode_id") + ": episode " +
-                     std::to_string(request.steps(dup).episode_id()) +
-                     " appears more than once in the batch (also steps[" +
-                     std::to_string(first) + "]); each episode at most once per request");
+      return DuplicateInBatch("steps", dup, request.steps(dup).episode_id(), first);
     }
   }
 
@@ -299,8 +308,7 @@ grpc::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
     return Invalid("episodes: empty batch (send one item per episode; episode_id 0 creates one)");
   }
   if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
-    return Exhausted("episodes: " + std::to_string(n) + " items exceed the batch limit of " +
-                     std::to_string(config_.limits.max_batch));
+    return BatchTooLarge("episodes", n, config_.limits.max_batch);
   }
   thread_local ResetScratch scratch;
   auto& requests = scratch.requests;
@@ -332,10 +340,7 @@ grpc::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
   if (ids.size() > 1) {
     const auto [dup, first] = FindDuplicate(ids);
     if (dup >= 0) {
-      return Invalid(Field("episodes", dup, "episode_id") + ": episode " +
-                     std::to_string(request.episodes(dup).episode_id()) +
-                     " appears more than once in the batch (also episodes[" +
-                     std::to_string(first) + "]); each episode at most once per request");
+      return DuplicateInBatch("episodes", dup, request.episodes(dup).episode_id(), first);
     }
   }
   if (caller.is_session() &&
@@ -410,8 +415,7 @@ grpc::Status EnvCore::Close(const v1::CloseRequest& request, Caller& caller,
                             v1::CloseResponse* response) {
   const int n = request.episode_ids_size();
   if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
-    return Exhausted("episode_ids: " + std::to_string(n) + " items exceed the batch limit of " +
-                     std::to_string(config_.limits.max_batch));
+    return BatchTooLarge("episode_ids", n, config_.limits.max_batch);
   }
   uint32_t closed = 0;
   for (int i = 0; i < n; ++i) {

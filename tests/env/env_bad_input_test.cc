@@ -243,6 +243,38 @@ TEST_F(EnvBadInput, ResetRequests) {
   }
 }
 
+// The batch-level messages word for word, as docs/bad-input.md gives them:
+// a repeated id (Step, Reset) and a Close over the batch limit.
+TEST_F(EnvBadInput, BatchMessagesInFull) {
+  const std::string g = std::to_string(gains_);
+  const grpc::Status step = StepStatus(t_.stub(), StepAll({gains_, bystander_, gains_}));
+  EXPECT_EQ(step.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(step.error_message(),
+            "steps[2].episode_id: episode " + g +
+                " appears more than once in the batch (also steps[0]); each episode at most "
+                "once per request");
+  ExpectUntouched("step duplicate");
+
+  v1::ResetRequest reset;
+  for (uint64_t id : {gains_, uint64_t{0}, gains_}) reset.add_episodes()->set_episode_id(id);
+  const grpc::Status again = ResetStatus(t_.stub(), reset);
+  EXPECT_EQ(again.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(again.error_message(),
+            "episodes[2].episode_id: episode " + g +
+                " appears more than once in the batch (also episodes[0]); each episode at most "
+                "once per request");
+  ExpectUntouched("reset duplicate");
+
+  v1::CloseRequest close;
+  for (int i = 0; i < 9; ++i) close.add_episode_ids(gains_);
+  grpc::ClientContext ctx;
+  v1::CloseResponse closed;
+  const grpc::Status over = t_.stub().Close(&ctx, close, &closed);
+  EXPECT_EQ(over.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(over.error_message(), "episode_ids: 9 items exceed the batch limit of 8");
+  ExpectUntouched("close over the limit");
+}
+
 TEST_F(EnvBadInput, SessionErrorsAreInBand) {
   SessionClient s(t_.stub());
   const auto mine = s.ResetIds(NewEpisodes(2, Options(5)));

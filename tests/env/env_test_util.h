@@ -105,41 +105,43 @@ inline std::vector<uint64_t> Ids(const v1::ResetResponse& r) {
   return ids;
 }
 
+// One unary call on a fresh context: its status, the response into `out`.
+template <class Request, class Response>
+grpc::Status UnaryStatus(grpc::Status (v1::EnvService::Stub::*method)(grpc::ClientContext*,
+                                                                      const Request&, Response*),
+                         v1::EnvService::Stub& stub, const Request& req, Response* out) {
+  grpc::ClientContext ctx;
+  Response r;
+  grpc::Status s = (stub.*method)(&ctx, req, &r);
+  if (out) *out = r;
+  return s;
+}
+
+inline grpc::Status StepStatus(v1::EnvService::Stub& stub, const v1::StepRequest& req,
+                               v1::StepResponse* out = nullptr) {
+  return UnaryStatus(&v1::EnvService::Stub::Step, stub, req, out);
+}
+
+inline grpc::Status ResetStatus(v1::EnvService::Stub& stub, const v1::ResetRequest& req,
+                                v1::ResetResponse* out = nullptr) {
+  return UnaryStatus(&v1::EnvService::Stub::Reset, stub, req, out);
+}
+
 // Unary helpers that fail the test on a non-OK status.
 inline std::vector<uint64_t> ResetOk(v1::EnvService::Stub& stub, const v1::ResetRequest& req,
                                      v1::ResetResponse* out = nullptr) {
-  grpc::ClientContext ctx;
   v1::ResetResponse r;
-  const grpc::Status s = stub.Reset(&ctx, req, &r);
+  const grpc::Status s = ResetStatus(stub, req, &r);
   EXPECT_TRUE(s.ok()) << s.error_code() << " " << s.error_message();
   if (out) *out = r;
   return Ids(r);
 }
 
 inline v1::StepResponse StepOk(v1::EnvService::Stub& stub, const v1::StepRequest& req) {
-  grpc::ClientContext ctx;
   v1::StepResponse r;
-  const grpc::Status s = stub.Step(&ctx, req, &r);
+  const grpc::Status s = StepStatus(stub, req, &r);
   EXPECT_TRUE(s.ok()) << s.error_code() << " " << s.error_message();
   return r;
-}
-
-inline grpc::Status StepStatus(v1::EnvService::Stub& stub, const v1::StepRequest& req,
-                               v1::StepResponse* out = nullptr) {
-  grpc::ClientContext ctx;
-  v1::StepResponse r;
-  grpc::Status s = stub.Step(&ctx, req, &r);
-  if (out) *out = r;
-  return s;
-}
-
-inline grpc::Status ResetStatus(v1::EnvService::Stub& stub, const v1::ResetRequest& req,
-                                v1::ResetResponse* out = nullptr) {
-  grpc::ClientContext ctx;
-  v1::ResetResponse r;
-  grpc::Status s = stub.Reset(&ctx, req, &r);
-  if (out) *out = r;
-  return s;
 }
 
 // A blocking client of one Session stream: one request, one response.
