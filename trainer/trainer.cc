@@ -1,5 +1,6 @@
 #include "trainer/trainer.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -140,10 +141,17 @@ class Run {
   void RunUpdates(int64_t n);
   void SaveState();
   void LoadState();
-  void WriteCsvHeader();
   void AppendCsv(const EpisodeRow& row);
   void Progress(bool force);
   void WriteSummary(const TrainResult& r);
+  // Opens episodes.csv: a fresh file, or on resume the rows up to the
+  // checkpoint, rewritten atomically (a kill mid-way leaves the old file).
+  void OpenCsv(bool keep_rows);
+  // Makes the rows appended so far durable (before a state names them).
+  void SyncCsv();
+  // Rewrites best_actor.apck from the state's copy: a best found after the
+  // checkpoint belongs to episodes that are run again.
+  void RestoreBestActor(const nn::TensorArchive& state);
 
   ddpg::TrainerConfig c_;
   TrainerOptions o_;
@@ -161,6 +169,8 @@ class Run {
   double pending_updates_ = 0.0;
   double best_return_ = -std::numeric_limits<double>::infinity();
   int64_t best_episode_ = -1;
+  nn::Parameters best_params_;  // the actor of best_actor.apck, kept for the state
+  nlohmann::json best_info_;
   std::deque<double> window_;
   double window_sum_ = 0.0;
   Clock::time_point start_ = Clock::now();
@@ -323,9 +333,10 @@ void Run::Finish(Slot& s, bool diverged) {
   if (s.ret > best_return_) {
     best_return_ = s.ret;
     best_episode_ = completed_;
-    CurrentPolicy({{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
-                   {"episode", completed_}, {"return", s.ret}, {"which", "best"}})
-        .Save((fs::path(o_.out_dir) / "best_actor.apck").string());
+    best_info_ = {{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
+                  {"episode", completed_}, {"return", s.ret}, {"which", "best"}};
+    best_params_ = agent_.actor().params();
+    CurrentPolicy(best_info_).Save((fs::path(o_.out_dir) / "best_actor.apck").string());
   }
   if (completed_ % c_.snapshot_every == 0)
     CurrentPolicy({{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
@@ -348,12 +359,6 @@ void Run::RunUpdates(int64_t n) {
     agent_.Update(batch_, agent_.updates() >= c_.critic_warmup_updates);
     ++updates_done_;
   }
-}
-
-void Run::WriteCsvHeader() {
-  csv_ << "episode,return,average,steps,wall_s,sigma,diverged,seed,alpha0_deg,mach0,h0_m";
-  for (const auto& d : map_.dims()) csv_ << ",mean_" << d.name;
-  csv_ << "\n";
 }
 
 void Run::AppendCsv(const EpisodeRow& r) {
@@ -380,6 +385,7 @@ void Run::SaveState() {
       .AddTo(&archive);
   agent_.AddTo(&archive);
   if (c_.save_replay) replay_.AddTo(&archive);
+  if (best_episode_ >= 0) archive.AddParameters("best_actor/", best_params_);
   archive.metadata()["state"] = {
       {"completed", completed_},       {"next_index", next_index_},
       {"env_steps", env_steps_},       {"updates_done", updates_done_},
@@ -391,7 +397,9 @@ void Run::SaveState() {
          s << replay_rng_;
          return s.str();
        }()},
-      {"replay_saved", c_.save_replay}, {"config", ddpg::ConfigToYaml(c_)}};
+      {"replay_saved", c_.save_replay}, {"config", ddpg::ConfigToYaml(c_)},
+      {"best_info", best_info_}};
+  SyncCsv();
   archive.Save((fs::path(o_.out_dir) / "state.apck").string());
   t_io_ += Seconds(t0, Clock::now());
 }
@@ -420,6 +428,7 @@ void Run::LoadState() {
   wall_offset_ = st.at("wall_s").get<double>();
   std::istringstream rs(st.at("replay_rng").get<std::string>());
   rs >> replay_rng_;
+  RestoreBestActor(archive);
   spdlog::info("resumed from {}: {} episodes done, {} transitions in replay, {} updates", path,
                completed_, replay_.size(), agent_.updates());
 }
@@ -470,28 +479,74 @@ void Run::WriteSummary(const TrainResult& r) {
       {"time_s", {{"act", t_act_}, {"update", t_update_}, {"wait_env", t_wait_}, {"reset", t_reset_}, {"checkpoint_io", t_io_}}},
       {"final_sigma", CurrentSigma()},
   };
-  std::ofstream((fs::path(o_.out_dir) / "summary.json").string()) << j.dump(2) << "\n";
+  nn::WriteFileAtomically((fs::path(o_.out_dir) / "summary.json").string(), j.dump(2) + "\n");
+}
+
+void Run::RestoreBestActor(const nn::TensorArchive& state) {
+  const fs::path path = fs::path(o_.out_dir) / "best_actor.apck";
+  if (best_episode_ < 0 || !state.Has("best_actor/w0")) {
+    // No best before the checkpoint: one on disk is from a lost episode.
+    fs::remove(path);
+    return;
+  }
+  nn::Mlp best = agent_.actor();
+  state.ReadParameters("best_actor/", &best.params());
+  best_params_ = best.params();
+  best_info_ = state.metadata().at("state").value("best_info", nlohmann::json::object());
+  nn::Policy(normaliser_, std::move(best), map_, c_.env.action_mode, best_info_).Save(path.string());
+}
+
+void Run::OpenCsv(bool keep_rows) {
+  const std::string path = (fs::path(o_.out_dir) / "episodes.csv").string();
+  std::string kept;
+  if (keep_rows) {
+    // The header and the rows of the episodes the state counts; later rows
+    // (and a row torn by a kill) are dropped: those episodes run again.
+    std::ifstream in(path);
+    int64_t n = 0;
+    for (std::string line; n <= completed_ && std::getline(in, line) && !in.eof(); ++n) kept += line + "\n";
+    if (n <= completed_ && completed_ > 0)
+      throw std::runtime_error(path + ": holds " + std::to_string(std::max<int64_t>(0, n - 1)) +
+                               " complete rows, the state counts " + std::to_string(completed_) + " episodes");
+  }
+  if (kept.empty()) {
+    std::ostringstream header;
+    header << "episode,return,average,steps,wall_s,sigma,diverged,seed,alpha0_deg,mach0,h0_m";
+    for (const auto& d : map_.dims()) header << ",mean_" << d.name;
+    kept = header.str() + "\n";
+  }
+  nn::WriteFileAtomically(path, kept);
+  csv_.open(path, std::ios::app);
+  if (!csv_) throw std::runtime_error("cannot append to '" + path + "'");
+}
+
+void Run::SyncCsv() {
+  csv_.flush();
+  // fsync through a second descriptor: the ofstream does not expose its own.
+  const int fd = ::open((fs::path(o_.out_dir) / "episodes.csv").c_str(), O_RDONLY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
 }
 
 TrainResult Run::Execute() {
   fs::create_directories(fs::path(o_.out_dir) / "actors");
-  const std::string csv_path = (fs::path(o_.out_dir) / "episodes.csv").string();
-  if (o_.resume) {
+  // Temporary files of writes a kill interrupted.
+  for (const auto& dir : {fs::path(o_.out_dir), fs::path(o_.out_dir) / "actors"})
+    for (const auto& entry : fs::directory_iterator(dir))
+      if (entry.path().extension() == ".tmp") fs::remove(entry.path());
+  const bool have_state = fs::exists(fs::path(o_.out_dir) / "state.apck");
+  if (o_.resume && have_state) {
     LoadState();
-    // Keep the rows up to the checkpoint; later episodes are run again.
-    std::vector<std::string> lines;
-    {
-      std::ifstream in(csv_path);
-      for (std::string line; std::getline(in, line);) lines.push_back(line);
-    }
-    csv_.open(csv_path, std::ios::trunc);
-    for (size_t i = 0; i < lines.size() && static_cast<int64_t>(i) <= completed_; ++i) csv_ << lines[i] << "\n";
-    if (lines.empty()) WriteCsvHeader();
-  } else {
-    csv_.open(csv_path, std::ios::trunc);
-    WriteCsvHeader();
+  } else if (o_.resume) {
+    // Killed before its first checkpoint: nothing to continue from.
+    spdlog::warn("{}: no state.apck (the run stopped before its first checkpoint); starting at episode 0",
+                 o_.out_dir);
+    fs::remove(fs::path(o_.out_dir) / "best_actor.apck");
   }
-  std::ofstream((fs::path(o_.out_dir) / "config.yaml").string()) << ddpg::ConfigToYaml(c_);
+  OpenCsv(o_.resume && have_state);
+  nn::WriteFileAtomically((fs::path(o_.out_dir) / "config.yaml").string(), ddpg::ConfigToYaml(c_));
   ConnectAll();
   start_ = Clock::now();
   TrainResult result;

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/trainer/env_server_process.h"
 #include "trainer/ddpg/config.h"
 #include "trainer/nn/policy.h"
 #include "trainer/trainer.h"
@@ -23,50 +24,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Starts aeropilot-env-server on a free port; stops it with SIGTERM.
-class EnvServer {
- public:
-  explicit EnvServer(const std::string& address = "127.0.0.1:0") {
-    const std::string bin = std::string(AEROPILOT_BINARY_DIR) + "/bin/aeropilot-env-server";
-    int out[2];
-    if (pipe(out) != 0) return;
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(out[1], STDOUT_FILENO);
-      close(out[0]);
-      execl(bin.c_str(), bin.c_str(), "--address", address.c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    close(out[1]);
-    FILE* f = fdopen(out[0], "r");
-    char line[256];
-    std::smatch m;
-    while (f != nullptr && std::fgets(line, sizeof line, f) != nullptr) {
-      const std::string s(line);
-      if (std::regex_search(s, m, std::regex("listening on (\\S+)"))) {
-        address_ = m[1];
-        break;
-      }
-    }
-    // Keep reading nothing more; the pipe stays open until the child exits.
-    file_ = f;
-  }
-  ~EnvServer() { Stop(); if (file_) fclose(file_); }
-  // SIGTERM: clean shutdown; SIGKILL: a crashed or vanished server.
-  void Stop(int signal = SIGTERM) {
-    if (pid_ > 0) {
-      kill(pid_, signal);
-      waitpid(pid_, nullptr, 0);
-      pid_ = -1;
-    }
-  }
-  const std::string& address() const { return address_; }
-
- private:
-  pid_t pid_ = -1;
-  std::string address_;
-  FILE* file_ = nullptr;
-};
+using EnvServer = EnvServerProcess;
 
 ddpg::TrainerConfig SmallConfig(int episodes) {
   YAML::Node root = ddpg::LoadConfigFile(std::string(AEROPILOT_SOURCE_DIR) + "/trainer/configs/aeropilot.yaml");
