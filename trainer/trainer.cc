@@ -484,11 +484,12 @@ void Run::WriteSummary(const TrainResult& r) {
 
 void Run::RestoreBestActor(const nn::TensorArchive& state) {
   const fs::path path = fs::path(o_.out_dir) / "best_actor.apck";
-  if (best_episode_ < 0 || !state.Has("best_actor/w0")) {
+  if (best_episode_ < 0) {
     // No best before the checkpoint: one on disk is from a lost episode.
     fs::remove(path);
     return;
   }
+  if (!state.Has("best_actor/w0")) return;  // a state from before the copy was kept
   nn::Mlp best = agent_.actor();
   state.ReadParameters("best_actor/", &best.params());
   best_params_ = best.params();
