@@ -21,6 +21,12 @@ grpc::Status Invalid(const std::string& msg) {
   return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, msg);
 }
 
+// A request over one of this server's configured budgets (as the env server's
+// batch limit): the same request may be fine on a server with other limits.
+grpc::Status OverLimit(const std::string& msg) {
+  return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, msg);
+}
+
 bool DeadlinePassed(const grpc::ServerContext* ctx) {
   return ctx->deadline() != std::chrono::system_clock::time_point::max() &&
          std::chrono::system_clock::now() >= ctx->deadline();
@@ -94,12 +100,12 @@ grpc::Status EvalServiceImpl::Evaluate(grpc::ServerContext* ctx, const v1::Evalu
   const uint32_t n = explicit_scenarios ? req->scenarios_size()
                                         : (req->count() ? req->count() : kDefaultCount);
   if (n > options_.max_episodes) {
-    return Invalid("count: " + std::to_string(n) + " episodes exceed this server's limit of " +
+    return OverLimit("count: " + std::to_string(n) + " episodes exceed this server's limit of " +
                    std::to_string(options_.max_episodes));
   }
   const bool traj = req->include_trajectories();
   if (traj && n > options_.max_trajectories) {
-    return Invalid("include_trajectories: at most " + std::to_string(options_.max_trajectories) +
+    return OverLimit("include_trajectories: at most " + std::to_string(options_.max_trajectories) +
                    " episodes with trajectories per request, asked for " + std::to_string(n));
   }
   std::vector<sim::EpisodeConfig> configs(n);
@@ -140,12 +146,12 @@ grpc::Status EvalServiceImpl::Robustness(grpc::ServerContext* ctx,
   }
   const uint32_t n = req->samples() ? req->samples() : kDefaultCount;
   if (n > options_.max_episodes) {
-    return Invalid("samples: " + std::to_string(n) + " exceed this server's limit of " +
+    return OverLimit("samples: " + std::to_string(n) + " exceed this server's limit of " +
                    std::to_string(options_.max_episodes));
   }
   const bool traj = req->include_trajectories();
   if (traj && n > options_.max_trajectories) {
-    return Invalid("include_trajectories: at most " + std::to_string(options_.max_trajectories) +
+    return OverLimit("include_trajectories: at most " + std::to_string(options_.max_trajectories) +
                    " samples with trajectories per request, asked for " + std::to_string(n));
   }
   // Default scenario: SPEC's robustness case, alpha0 0, Mach 3, 10 km.
@@ -197,7 +203,7 @@ grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::Margin
   std::vector<double> heights(req->heights_m().begin(), req->heights_m().end());
   if (heights.empty()) heights = {6000.0, 8000.0, 10000.0};
   if (heights.size() > options_.max_heights) {
-    return Invalid("heights_m: at most " + std::to_string(options_.max_heights) + " heights");
+    return OverLimit("heights_m: at most " + std::to_string(options_.max_heights) + " heights");
   }
   const sim::OptionDef* h_def = sim::FindOptionDef("h0_m");
   const sim::OptionDef* m_def = sim::FindOptionDef("mach0");

@@ -163,6 +163,7 @@ TEST_F(EvalServiceTest, BadInputNamesTheField) {
   struct Case {
     std::function<void(v1::EvaluateRequest*)> edit;
     std::string message_start;
+    grpc::StatusCode code = grpc::StatusCode::INVALID_ARGUMENT;
   };
   const std::vector<Case> cases = {
       {[](auto* r) { r->clear_policy(); }, "policy: set one of"},
@@ -199,12 +200,13 @@ TEST_F(EvalServiceTest, BadInputNamesTheField) {
        "scenarios[0].action_mode:"},
       {[](auto* r) { r->mutable_defaults()->set_command_mps2(0); },
        "defaults.command_mps2: must be nonzero"},
-      {[](auto* r) { r->set_count(1000000000); }, "count: 1000000000 episodes exceed"},
+      {[](auto* r) { r->set_count(1000000000); }, "count: 1000000000 episodes exceed",
+       grpc::StatusCode::RESOURCE_EXHAUSTED},
       {[](auto* r) {
          r->set_count(100);
          r->set_include_trajectories(true);
        },
-       "include_trajectories: at most 50"},
+       "include_trajectories: at most 50", grpc::StatusCode::RESOURCE_EXHAUSTED},
   };
   for (const auto& c : cases) {
     v1::EvaluateRequest req;
@@ -213,7 +215,7 @@ TEST_F(EvalServiceTest, BadInputNamesTheField) {
     c.edit(&req);
     v1::EvaluateResponse resp;
     const grpc::Status st = Evaluate(req, &resp);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.message_start;
+    EXPECT_EQ(st.error_code(), c.code) << c.message_start;
     EXPECT_EQ(st.error_message().rfind(c.message_start, 0), 0u)
         << st.error_message() << " vs " << c.message_start;
   }
@@ -231,6 +233,16 @@ TEST_F(EvalServiceTest, BadInputNamesTheField) {
   st = Margins(mr, &mresp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_EQ(st.error_message(), "heights_m[0]: -5 is outside [6000, 14000]");
+  mr.clear_heights_m();
+  for (int i = 0; i < 17; ++i) mr.add_heights_m(8000);
+  st = Margins(mr, &mresp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(st.error_message(), "heights_m: at most 16 heights");
+  rr.set_uncertainty(0.4);
+  rr.set_samples(1000000000);
+  st = Robustness(rr, &rresp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(st.error_message().rfind("samples: 1000000000 exceed", 0), 0u) << st.error_message();
   mr.clear_heights_m();
   mr.set_substeps(0);
   st = Margins(mr, &mresp);
