@@ -1,12 +1,14 @@
 #include "server/env/env_server.h"
 
 #include "server/common/server_security.h"
+#include "server/env/parse_status_interceptor.h"
 
 #include <malloc.h>
 
 #include <algorithm>
 #include <cmath>
 #include <thread>
+#include <vector>
 
 #include <absl/synchronization/mutex.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
@@ -105,6 +107,9 @@ bool EnvServer::Start(std::string* error) {
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, config_.keepalive_timeout_ms);
   // Clients may ping (their own keepalive) every 10 s without being cut off.
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(MakeParseStatusInterceptorFactory());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   server_ = builder.BuildAndStart();
   if (!server_ || port_ == 0) {
     *error = "cannot listen on " + config_.address +

@@ -354,28 +354,81 @@ TEST_F(EnvBadInput, OversizedMessageIsRefusedByGrpc) {
 TEST_F(EnvBadInput, UnparsableBytesAreRefused) {
   grpc::GenericStub generic(t_.channel());
   const std::string garbage = "\xff\xff\xff\xff\x0f not a protobuf";
-  grpc::Slice slice(garbage);
-  grpc::ByteBuffer request(&slice, 1);
-  grpc::ByteBuffer response;
+  for (const std::string method : {"Step", "Reset", "Close", "GetSpec", "Stats"}) {
+    SCOPED_TRACE(method);
+    const std::string path = "/aeropilot.v1.EnvService/" + method;
+    grpc::Slice slice(garbage);
+    grpc::ByteBuffer request(&slice, 1);
+    grpc::ByteBuffer response;
+    grpc::ClientContext ctx;
+    std::mutex mu;
+    std::condition_variable cv;
+    bool done = false;
+    grpc::Status status;
+    generic.UnaryCall(&ctx, path, grpc::StubOptions(), &request, &response,
+                      [&](grpc::Status s) {
+                        std::lock_guard<std::mutex> lock(mu);
+                        status = s;
+                        done = true;
+                        cv.notify_all();
+                      });
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait(lock, [&] { return done; });
+    // gRPC's callback API rejects the bytes before the service runs (with
+    // UNIMPLEMENTED); the server's interceptor turns that into this.
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    EXPECT_EQ(status.error_message(),
+              "request: missing, or its bytes do not parse as the request message of " + path);
+    lock.unlock();
+    ExpectUntouched("garbage bytes");
+  }
+}
+
+// On a Session stream gRPC cannot tell the reactor why a read failed: bytes
+// that do not parse end the stream like a half-close (no answer, status OK),
+// and the stream's episodes are freed.
+TEST_F(EnvBadInput, UnparsableBytesOnASessionStreamEndIt) {
+  grpc::GenericStub generic(t_.channel());
+  grpc::CompletionQueue cq;
   grpc::ClientContext ctx;
-  std::mutex mu;
-  std::condition_variable cv;
-  bool done = false;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  void* tag = nullptr;
+  bool ok = false;
+  const auto next = [&](intptr_t want) {
+    return cq.Next(&tag, &ok) && tag == reinterpret_cast<void*>(want);
+  };
+  auto call = generic.PrepareCall(&ctx, "/aeropilot.v1.EnvService/Session", &cq);
+  call->StartCall(reinterpret_cast<void*>(1));
+  ASSERT_TRUE(next(1) && ok);
+  v1::SessionRequest reset;
+  reset.set_request_id(1);
+  *reset.mutable_reset() = NewEpisodes(2);
+  grpc::ByteBuffer good;
+  bool own = false;
+  ASSERT_TRUE(grpc::SerializationTraits<v1::SessionRequest>::Serialize(reset, &good, &own).ok());
+  call->Write(good, reinterpret_cast<void*>(2));
+  ASSERT_TRUE(next(2) && ok);
+  grpc::ByteBuffer answer;
+  call->Read(&answer, reinterpret_cast<void*>(3));
+  ASSERT_TRUE(next(3) && ok);
+  EXPECT_EQ(t_.Stats().live_episodes(), 6u);  // 4 unary + 2 of this stream
+  const std::string garbage = "\xff\xff\xff\xff\x0f not a protobuf";
+  grpc::Slice slice(garbage);
+  grpc::ByteBuffer bad(&slice, 1);
+  call->Write(bad, reinterpret_cast<void*>(4));
+  ASSERT_TRUE(next(4));
+  call->Read(&answer, reinterpret_cast<void*>(5));
+  ASSERT_TRUE(next(5));
+  EXPECT_FALSE(ok);  // no answer to the bad message
   grpc::Status status;
-  generic.UnaryCall(&ctx, "/aeropilot.v1.EnvService/Step", grpc::StubOptions(), &request,
-                    &response, [&](grpc::Status s) {
-                      std::lock_guard<std::mutex> lock(mu);
-                      status = s;
-                      done = true;
-                      cv.notify_all();
-                    });
-  std::unique_lock<std::mutex> lock(mu);
-  cv.wait(lock, [&] { return done; });
-  // gRPC's callback API answers a request it cannot deserialise with
-  // UNIMPLEMENTED before the service sees it (docs/bad-input.md).
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED) << status.error_message();
-  lock.unlock();
-  ExpectUntouched("garbage bytes");
+  call->Finish(&status, reinterpret_cast<void*>(6));
+  ASSERT_TRUE(next(6));
+  EXPECT_TRUE(status.ok()) << status.error_code() << " " << status.error_message();
+  cq.Shutdown();
+  while (cq.Next(&tag, &ok)) {
+  }
+  EXPECT_TRUE(Eventually([&] { return t_.Stats().live_episodes() == 4u; }));
+  ExpectUntouched("garbage on a stream");
 }
 
 TEST(EnvExpiry, IdleUnaryEpisodesExpireAndAnswerNotFound) {
