@@ -30,7 +30,7 @@ std::string ListeningAddress(EvalServerProcess& p) {
   std::smatch m;
   const std::regex re("listening on (127\\.0\\.0\\.1:([0-9]+)),");
   if (!std::regex_search(line, m, re) || m[2] == "0") {
-    ADD_FAILURE() << "unexpected first line '" << line << "'";
+    ADD_FAILURE() << "unexpected first line '" << line << "'; stderr:\n" << p.Stderr();
     return "";
   }
   return m[1];
