@@ -6,8 +6,7 @@ add_library(aeropilot_env
   convert.cc
   env_core.cc
   env_service.cc
-  env_server.cc
-  parse_status_interceptor.cc)
+  env_server.cc)
 target_include_directories(aeropilot_env PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(aeropilot_env PRIVATE AEROPILOT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(aeropilot_env PUBLIC

@@ -12,6 +12,7 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include "server/common/parse_status_interceptor.h"
 #include "server/common/security_flags.h"
 #include "server/common/server_security.h"
 #include "server/eval/eval_service.h"
@@ -84,6 +85,9 @@ int main(int argc, char** argv) {
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxSendMessageSize(max_message_mb * 1024 * 1024);
   builder.RegisterService(&service);
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(aeropilot::common::MakeParseStatusInterceptorFactory());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
     spdlog::error("--address: cannot listen on {} (port already in use, or not an address of "

@@ -7,6 +7,6 @@ aeropilot_test(eval_service_test
   LIBS aeropilot_eval_service)
 aeropilot_test(eval_server_test
   SOURCES eval_server_test.cc
-  LIBS aeropilot_health_proto)
+  LIBS aeropilot_health_proto aeropilot_proto)
 target_include_directories(eval_server_test PRIVATE ${PROJECT_SOURCE_DIR})  # tests/env/server_process.h
 add_dependencies(eval_server_test aeropilot-eval-server)

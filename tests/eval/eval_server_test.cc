@@ -1,15 +1,18 @@
 // The aeropilot-eval-server binary: with port 0 it prints the one port it
 // bound (and listens on no other); a second server on a port already taken
-// exits non-zero naming the address instead of sharing the port.
+// exits non-zero naming the address instead of sharing the port; request
+// bytes that do not parse are INVALID_ARGUMENT naming the method.
 #include <signal.h>
 
 #include <regex>
 #include <set>
 #include <string>
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "aeropilot/v1/eval.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "tests/env/server_process.h"
 
@@ -74,6 +77,61 @@ TEST(EvalServerBinary, SecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
   EXPECT_EQ(CheckHealth(address), HealthCheckResponse::SERVING);  // the first, alone
   first.Signal(SIGTERM);
   EXPECT_EQ(first.Wait(std::chrono::seconds(15)), 0);
+}
+
+// One server-streaming call with raw request bytes; returns its status.
+grpc::Status CallWithBytes(const std::string& address, const std::string& method,
+                           const std::string& bytes) {
+  grpc::GenericStub generic(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::CompletionQueue cq;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  auto call = generic.PrepareCall(&ctx, method, &cq);
+  void* tag = nullptr;
+  bool ok = false;
+  auto step = [&](intptr_t expect) {
+    cq.Next(&tag, &ok);
+    EXPECT_EQ(reinterpret_cast<intptr_t>(tag), expect);
+    return ok;
+  };
+  call->StartCall(reinterpret_cast<void*>(1));
+  step(1);
+  grpc::Slice slice(bytes);
+  grpc::ByteBuffer request(&slice, 1);
+  call->WriteLast(request, grpc::WriteOptions(), reinterpret_cast<void*>(2));
+  step(2);
+  grpc::ByteBuffer response;
+  for (;;) {
+    call->Read(&response, reinterpret_cast<void*>(3));
+    if (!step(3)) break;
+  }
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(4));
+  step(4);
+  return status;
+}
+
+TEST(EvalServerBinary, RequestBytesThatDoNotParseAreInvalidArgumentNamingTheMethod) {
+  EvalServerProcess p({"--address", "127.0.0.1:0"});
+  const std::string address = ListeningAddress(p);
+  ASSERT_FALSE(address.empty());
+  for (const std::string name : {"Evaluate", "Robustness", "Margins"}) {
+    SCOPED_TRACE(name);
+    const std::string method = "/aeropilot.v1.EvalService/" + name;
+    // gRPC's sync API alone would answer INTERNAL with no message.
+    const grpc::Status st = CallWithBytes(address, method, "\xff\xff\xff\xff\x0f not a protobuf");
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_EQ(st.error_message(),
+              "request: missing, or its bytes do not parse as the request message of " + method);
+  }
+  // A request that parses is served as before, through the same interceptor.
+  v1::EvaluateRequest req;
+  req.mutable_policy()->mutable_baseline();
+  req.set_count(2);
+  const grpc::Status st = CallWithBytes(address, "/aeropilot.v1.EvalService/Evaluate", req.SerializeAsString());
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  p.Signal(SIGTERM);
+  EXPECT_EQ(p.Wait(std::chrono::seconds(15)), 0);
 }
 
 }  // namespace

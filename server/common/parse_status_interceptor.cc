@@ -1,10 +1,10 @@
-#include "server/env/parse_status_interceptor.h"
+#include "server/common/parse_status_interceptor.h"
 
 #include <string>
 
 #include <grpcpp/support/status.h>
 
-namespace aeropilot::env {
+namespace aeropilot::common {
 namespace {
 
 using grpc::experimental::InterceptionHookPoints;
@@ -38,7 +38,8 @@ class ParseStatusInterceptorFactory final
  public:
   grpc::experimental::Interceptor* CreateServerInterceptor(
       grpc::experimental::ServerRpcInfo* info) override {
-    if (info->type() != grpc::experimental::ServerRpcInfo::Type::UNARY) return nullptr;
+    using Type = grpc::experimental::ServerRpcInfo::Type;
+    if (info->type() != Type::UNARY && info->type() != Type::SERVER_STREAMING) return nullptr;
     return new ParseStatusInterceptor(info->method());
   }
 };
@@ -50,4 +51,4 @@ MakeParseStatusInterceptorFactory() {
   return std::make_unique<ParseStatusInterceptorFactory>();
 }
 
-}  // namespace aeropilot::env
+}  // namespace aeropilot::common
