@@ -26,6 +26,16 @@ namespace fs = std::filesystem;
 
 using EnvServer = EnvServerProcess;
 
+// No progress line; plaintext; `resume` continues from dir/state.apck.
+TrainerOptions Options(std::vector<std::string> targets, const fs::path& dir, bool resume = false) {
+  TrainerOptions o;
+  o.targets = std::move(targets);
+  o.out_dir = dir.string();
+  o.resume = resume;
+  o.progress = false;
+  return o;
+}
+
 ddpg::TrainerConfig SmallConfig(int episodes) {
   YAML::Node root = ddpg::LoadConfigFile(std::string(AEROPILOT_SOURCE_DIR) + "/trainer/configs/aeropilot.yaml");
   ddpg::SetConfigValue(root, "episodes", std::to_string(episodes));
@@ -60,7 +70,7 @@ TEST(TrainIntegration, TrainsEndToEndAndWritesEveryOutput) {
   EnvServer server;
   ASSERT_FALSE(server.address().empty()) << "aeropilot-env-server did not start";
   const fs::path dir = FreshDir("e2e");
-  const TrainResult r = Train(SmallConfig(16), {{server.address()}, dir.string(), false, false});
+  const TrainResult r = Train(SmallConfig(16), Options({server.address()}, dir));
   EXPECT_EQ(r.reason, StopReason::kCompleted);
   EXPECT_EQ(r.episodes, 16);
   for (const char* f : {"config.yaml", "episodes.csv", "best_actor.apck", "final_actor.apck",
@@ -86,8 +96,8 @@ TEST(TrainIntegration, SameSeedSameLayoutSameResult) {
   EnvServer server;
   ASSERT_FALSE(server.address().empty());
   const fs::path a = FreshDir("det_a"), b = FreshDir("det_b");
-  Train(SmallConfig(8), {{server.address()}, a.string(), false, false});
-  Train(SmallConfig(8), {{server.address()}, b.string(), false, false});
+  Train(SmallConfig(8), Options({server.address()}, a));
+  Train(SmallConfig(8), Options({server.address()}, b));
   const nn::Policy pa = nn::Policy::Load((a / "final_actor.apck").string());
   const nn::Policy pb = nn::Policy::Load((b / "final_actor.apck").string());
   EXPECT_TRUE(pa.actor().params().weights[1].isApprox(pb.actor().params().weights[1], 0.0f));
@@ -100,12 +110,12 @@ TEST(TrainIntegration, ResumeContinuesFromTheSavedState) {
   EnvServer server;
   ASSERT_FALSE(server.address().empty());
   const fs::path dir = FreshDir("resume");
-  Train(SmallConfig(8), {{server.address()}, dir.string(), false, false});
+  Train(SmallConfig(8), Options({server.address()}, dir));
   const nlohmann::json first = Summary(dir);
   const nn::TensorArchive saved = nn::TensorArchive::Load((dir / "state.apck").string());
   EXPECT_EQ(saved.metadata()["state"]["completed"], 8);
   const int updates_before = first["updates"].get<int>();
-  const TrainResult r = Train(SmallConfig(16), {{server.address()}, dir.string(), true, false});
+  const TrainResult r = Train(SmallConfig(16), Options({server.address()}, dir, true));
   EXPECT_EQ(r.episodes, 16);
   EXPECT_EQ(CsvRows(dir / "episodes.csv"), 16);
   const nlohmann::json second = Summary(dir);
@@ -127,7 +137,7 @@ TEST(TrainIntegration, StopsWithACheckpointWhenTheServerIsGone) {
     std::this_thread::sleep_for(std::chrono::milliseconds(700));
     server->Stop(SIGKILL);
   });
-  const TrainResult r = Train(c, {{server->address()}, dir.string(), false, false});
+  const TrainResult r = Train(c, Options({server->address()}, dir));
   killer.join();
   EXPECT_EQ(r.reason, StopReason::kServerLost);
   EXPECT_NE(r.message.find("no env server answered"), std::string::npos);
@@ -146,7 +156,7 @@ TEST(TrainIntegration, SeveralTargetsShareTheWorkAndALostOneIsSurvived) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     b.Stop(SIGKILL);
   });
-  const TrainResult r = Train(c, {{a.address(), b.address()}, dir.string(), false, false});
+  const TrainResult r = Train(c, Options({a.address(), b.address()}, dir));
   killer.join();
   EXPECT_EQ(r.reason, StopReason::kCompleted);
   EXPECT_EQ(r.episodes, 300);
@@ -171,7 +181,7 @@ TEST(TrainIntegration, ReconnectsWhenTheServerComesBack) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     server = std::make_unique<EnvServer>(address);  // same port
   });
-  const TrainResult r = Train(c, {{address}, dir.string(), false, false});
+  const TrainResult r = Train(c, Options({address}, dir));
   restarter.join();
   EXPECT_EQ(r.reason, StopReason::kCompleted) << r.message;
   EXPECT_EQ(r.episodes, 400);
@@ -182,7 +192,7 @@ TEST(TrainIntegration, ReconnectsWhenTheServerComesBack) {
 TEST(TrainIntegration, NoServerIsAClearError) {
   const fs::path dir = FreshDir("none");
   try {
-    Train(SmallConfig(4), {{"127.0.0.1:1"}, dir.string(), false, false});
+    Train(SmallConfig(4), Options({"127.0.0.1:1"}, dir));
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("no env server reachable"), std::string::npos);
