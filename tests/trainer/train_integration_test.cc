@@ -1,13 +1,10 @@
 // End to end against the real env server binary: a short training run, a
 // resume, and a server that goes away mid-run.
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <string>
 #include <thread>
 
