@@ -88,7 +88,7 @@ def main(argv):
                [("paper", "gains, random starts"), ("paper_fixed_setpoint", "gains, fixed set point"),
                 ("paper_fin_scratch", "fin from scratch, fixed set point")]),
         figure(results, figdir / "results_ablations.png",
-               "Ablations: one lever undone (from the TD3 version), TD3 added to the default",
+               "Ablations: one lever of the default undone, TD3 added to the default",
                [("aeropilot", "default recipe"), ("abl_no_action_repeat", "no action repeat"),
                 ("abl_policy_critic", "critic sees (alpha, M, h) only"),
                 ("abl_paper_map", "paper action map"), ("abl_td3", "+ TD3 options"),
