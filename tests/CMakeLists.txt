@@ -1,6 +1,7 @@
 include(GoogleTest)
 
-# aeropilot_test(<name> SOURCES <files...> LIBS <targets...>)
+# aeropilot_test(<name> SOURCES <files...> LIBS <targets...>): a GoogleTest
+# binary whose tests ctest discovers, labelled with the folder it is in.
 function(aeropilot_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
@@ -8,7 +9,9 @@ function(aeropilot_test name)
   target_compile_definitions(${name} PRIVATE
     AEROPILOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     AEROPILOT_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  # Labelled by folder (sim, env, eval, trainer, ...): ctest -L trainer.
+  get_filename_component(label ${CMAKE_CURRENT_SOURCE_DIR} NAME)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
 endfunction()
 
 # Reference trajectories from the independent implementation (../shared).

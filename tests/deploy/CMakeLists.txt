@@ -14,4 +14,5 @@ target_compile_definitions(deploy_probes_test PRIVATE
   AEROPILOT_HEALTH_PROBE="$<TARGET_FILE:aeropilot-health-probe>"
   AEROPILOT_ENV_STATS="$<TARGET_FILE:aeropilot-env-stats>"
   AEROPILOT_EVALUATE="$<TARGET_FILE:aeropilot-evaluate>")
-gtest_discover_tests(deploy_probes_test TEST_PREFIX "deploy." DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(deploy_probes_test TEST_PREFIX "deploy." DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS deploy)

@@ -12,6 +12,7 @@ foreach(test_file ${python_tests})
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(python_${name} PROPERTIES
     TIMEOUT 300
+    LABELS python
     ENVIRONMENT "AEROPILOT_BIN_DIR=${CMAKE_BINARY_DIR}/bin;AEROPILOT_REFERENCE_DIR=${AEROPILOT_REFERENCE_DIR}"
     # A run skipped for a missing binary ("... not built", printed by -rs)
     # must not pass silently in ctest; other skips are shown with their reason.
