@@ -9,7 +9,6 @@
 #include <signal.h>
 
 #include <chrono>
-#include <cmath>
 #include <iostream>
 #include <string>
 #include <thread>
@@ -19,14 +18,14 @@
 #include <spdlog/spdlog.h>
 
 #include "server/common/security_flags.h"
+#include "server/common/shutdown_flags.h"
 #include "server/env/env_server.h"
 
 int main(int argc, char** argv) {
   using aeropilot::env::EnvServerConfig;
   EnvServerConfig config;
   std::string log_level = "info";
-  double drain_s = 0.0;
-  double grace_s = 5.0;
+  aeropilot::common::ShutdownOptions shutdown;
   int port = -1;
 
   CLI::App app{"aeropilot environment server (aeropilot.v1.EnvService over gRPC)"};
@@ -56,14 +55,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--server-id", config.server_id, "Identity reported by Stats (default: host name)");
-  app.add_option("--drain-s", drain_s,
-                 "On SIGINT/SIGTERM, seconds between health NOT_SERVING and the shutdown")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
-  app.add_option("--shutdown-grace-s", grace_s,
-                 "Seconds running calls (streams) may take to finish at shutdown")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
+  aeropilot::common::AddShutdownFlags(app, &shutdown);
   aeropilot::common::AddServerSecurityFlags(app, &config.security);
   CLI11_PARSE(app, argc, argv);
 
@@ -106,10 +98,8 @@ int main(int argc, char** argv) {
   sigwait(&signals, &sig);
   spdlog::info("signal {}: health NOT_SERVING, shutting down", sig);
   server.SetServing(false);
-  if (drain_s > 0) {
-    std::this_thread::sleep_for(std::chrono::duration<double>(drain_s));
-  }
-  server.Shutdown(std::chrono::milliseconds(static_cast<long>(std::llround(grace_s * 1000))));
+  std::this_thread::sleep_for(shutdown.drain());
+  server.Shutdown(shutdown.grace());
   server.Wait();
   spdlog::info("stopped");
   return 0;

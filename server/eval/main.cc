@@ -2,7 +2,6 @@
 // SIGTERM / SIGINT: health NOT_SERVING, a --drain-s pause for load balancers,
 // then in-flight calls get --shutdown-grace-s to finish before they are
 // cancelled (which stops their work); exit 0.
-#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <memory>
@@ -16,6 +15,7 @@
 
 #include "server/common/parse_status_interceptor.h"
 #include "server/common/security_flags.h"
+#include "server/common/shutdown_flags.h"
 #include "server/common/server_security.h"
 #include "server/eval/eval_service.h"
 #include "server/eval/gain_table.h"
@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   aeropilot::eval::EvalServiceOptions opt;
   opt.threads_per_request = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int max_message_mb = 256;
-  double drain_s = 0.0, grace_s = 5.0;
+  aeropilot::common::ShutdownOptions shutdown;
   aeropilot::common::ServerSecurityOptions security;
   app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
   app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
@@ -55,14 +55,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--allow-checkpoint-paths", opt.allow_checkpoint_paths,
                "let Policy.checkpoint_path read files on this server");
-  app.add_option("--drain-s", drain_s,
-                 "On SIGINT/SIGTERM, seconds between health NOT_SERVING and the shutdown")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
-  app.add_option("--shutdown-grace-s", grace_s,
-                 "Seconds running calls may take to finish at shutdown before they are cancelled")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
+  aeropilot::common::AddShutdownFlags(app, &shutdown);
   aeropilot::common::AddServerSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
 
@@ -118,9 +111,8 @@ int main(int argc, char** argv) {
     if (auto* health = server->GetHealthCheckService()) {
       health->SetServingStatus(false);  // every service, "" included
     }
-    if (drain_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(drain_s));
-    server->Shutdown(std::chrono::system_clock::now() +
-                     std::chrono::milliseconds(static_cast<long>(std::llround(grace_s * 1000))));
+    std::this_thread::sleep_for(shutdown.drain());
+    server->Shutdown(std::chrono::system_clock::now() + shutdown.grace());
   });
   server->Wait();
   waiter.join();
