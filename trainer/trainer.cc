@@ -149,8 +149,8 @@ class Run {
   void OpenCsv(bool keep_rows);
   // Makes the rows appended so far durable (before a state names them).
   void SyncCsv();
-  // Rewrites best_actor.apck from the state's copy: a best found after the
-  // checkpoint belongs to episodes that are run again.
+  // Rewrites best_actor.apck from the state's copy (if it has one): a best
+  // found after the checkpoint belongs to episodes that are run again.
   void RestoreBestActor(const nn::TensorArchive& state);
 
   ddpg::TrainerConfig c_;
@@ -483,18 +483,13 @@ void Run::WriteSummary(const TrainResult& r) {
 }
 
 void Run::RestoreBestActor(const nn::TensorArchive& state) {
-  const fs::path path = fs::path(o_.out_dir) / "best_actor.apck";
-  if (best_episode_ < 0) {
-    // No best before the checkpoint: one on disk is from a lost episode.
-    fs::remove(path);
-    return;
-  }
-  if (!state.Has("best_actor/w0")) return;  // a state from before the copy was kept
+  if (best_episode_ < 0 || !state.Has("best_actor/w0")) return;  // none yet, or an older state
   nn::Mlp best = agent_.actor();
   state.ReadParameters("best_actor/", &best.params());
   best_params_ = best.params();
   best_info_ = state.metadata().at("state").value("best_info", nlohmann::json::object());
-  nn::Policy(normaliser_, std::move(best), map_, c_.env.action_mode, best_info_).Save(path.string());
+  nn::Policy(normaliser_, std::move(best), map_, c_.env.action_mode, best_info_)
+      .Save((fs::path(o_.out_dir) / "best_actor.apck").string());
 }
 
 void Run::OpenCsv(bool keep_rows) {
@@ -544,8 +539,10 @@ TrainResult Run::Execute() {
     // Killed before its first checkpoint: nothing to continue from.
     spdlog::warn("{}: no state.apck (the run stopped before its first checkpoint); starting at episode 0",
                  o_.out_dir);
-    fs::remove(fs::path(o_.out_dir) / "best_actor.apck");
   }
+  // No best episode yet (a fresh start, or a state saved before one): a
+  // best_actor.apck on disk belongs to episodes this run does not count.
+  if (best_episode_ < 0) fs::remove(fs::path(o_.out_dir) / "best_actor.apck");
   OpenCsv(o_.resume && have_state);
   nn::WriteFileAtomically((fs::path(o_.out_dir) / "config.yaml").string(), ddpg::ConfigToYaml(c_));
   ConnectAll();
