@@ -103,15 +103,9 @@ class ServerProcess : public ::aeropilot::testing::ServerProcess {
       : ::aeropilot::testing::ServerProcess("aeropilot-env-server", std::move(args)) {}
 };
 
+// The binary's whole first stdout line.
 std::string ListeningAddress(ServerProcess& p) {
-  const std::string line = p.Line();
-  std::smatch m;
-  const std::regex re("^listening on (127\\.0\\.0\\.1:([0-9]+))$");
-  if (!std::regex_match(line, m, re) || m[2] == "0") {
-    ADD_FAILURE() << "unexpected first line '" << line << "'; stderr:\n" << p.Stderr();
-    return "";
-  }
-  return m[1];
+  return p.ListeningAddress(std::regex("^listening on (127\\.0\\.0\\.1:[0-9]+)$"));
 }
 
 TEST(EnvServerBinary, PortZeroServesAndSigtermDrainsThenExitsZero) {

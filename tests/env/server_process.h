@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -68,6 +69,18 @@ class ServerProcess {
     std::string s(buf);
     while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
     return s;
+  }
+  // The HOST:PORT the server announces on its first stdout line: `line`'s
+  // group 1, with a port other than 0. Otherwise a test failure naming the
+  // line and stderr, and "".
+  std::string ListeningAddress(const std::regex& line) {
+    const std::string first = Line();
+    std::smatch m;
+    if (!std::regex_search(first, m, line) || m[1].str().ends_with(":0")) {
+      ADD_FAILURE() << "unexpected first line '" << first << "'; stderr:\n" << Stderr();
+      return "";
+    }
+    return m[1];
   }
   // The rest of stdout, up to EOF (the process exited or closed it).
   std::string RestOfStdout() {

@@ -31,14 +31,7 @@ class EvalServerProcess : public ::aeropilot::testing::ServerProcess {
 
 // "127.0.0.1:PORT" from the "listening on" log line (spdlog, on stdout).
 std::string ListeningAddress(EvalServerProcess& p) {
-  const std::string line = p.Line();
-  std::smatch m;
-  const std::regex re("listening on (127\\.0\\.0\\.1:([0-9]+)),");
-  if (!std::regex_search(line, m, re) || m[2] == "0") {
-    ADD_FAILURE() << "unexpected first line '" << line << "'; stderr:\n" << p.Stderr();
-    return "";
-  }
-  return m[1];
+  return p.ListeningAddress(std::regex("listening on (127\\.0\\.0\\.1:[0-9]+),"));
 }
 
 int CheckHealth(const std::string& address) {

@@ -19,16 +19,8 @@ class EnvServerProcess {
   // address() is empty if the server did not start.
   explicit EnvServerProcess(const std::string& address = "127.0.0.1:0")
       : process_(std::make_unique<testing::ServerProcess>(
-            "aeropilot-env-server", std::vector<std::string>{"--address", address})) {
-    const std::regex listening("listening on (\\S+)");
-    std::smatch m;
-    for (std::string line; !(line = process_->Line()).empty();) {
-      if (std::regex_search(line, m, listening)) {
-        address_ = m[1];
-        break;
-      }
-    }
-  }
+            "aeropilot-env-server", std::vector<std::string>{"--address", address})),
+        address_(process_->ListeningAddress(std::regex("^listening on (\\S+)$"))) {}
   ~EnvServerProcess() { Stop(); }
   // SIGTERM: clean shutdown; SIGKILL: a crashed or vanished server.
   void Stop(int signal = SIGTERM) {
