@@ -129,49 +129,62 @@ TEST(EvalServerBinary, RequestBytesThatDoNotParseAreInvalidArgumentNamingTheMeth
   EXPECT_EQ(p.Wait(std::chrono::seconds(15)), 0);
 }
 
-// Runs an Evaluate of `count` baseline episodes; `first_progress` is set
-// when the first Progress message arrives (the call is then running).
-grpc::Status EvaluateBaseline(const std::string& address, int count, std::promise<void>* first_progress,
-                              bool* got_result) {
-  auto stub = v1::EvalService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
-  v1::EvaluateRequest req;
-  req.mutable_policy()->mutable_baseline();
-  req.set_count(count);
-  auto reader = stub->Evaluate(&ctx, req);
-  v1::EvaluateResponse resp;
-  bool signalled = false;
-  *got_result = false;
-  while (reader->Read(&resp)) {
-    if (resp.has_progress() && !signalled) {
-      first_progress->set_value();
-      signalled = true;
-    }
-    if (resp.has_result()) *got_result = resp.result().summary().episodes() == static_cast<uint32_t>(count);
+// An Evaluate of `count` baseline episodes on its own thread; the
+// constructor returns once the first Progress message has arrived (the call
+// is then running on the server).
+class RunningEvaluate {
+ public:
+  RunningEvaluate(const std::string& address, int count) {
+    std::future<void> started = running_.get_future();
+    call_ = std::async(std::launch::async, [this, address, count] { return Run(address, count); });
+    started.wait();
   }
-  if (!signalled) first_progress->set_value();
-  return reader->Finish();
-}
+  std::future<grpc::Status>& call() { return call_; }
+  // True once the call has delivered a result with all `count` episodes.
+  bool got_result() const { return got_result_; }
+
+ private:
+  grpc::Status Run(const std::string& address, int count) {
+    auto stub = v1::EvalService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+    v1::EvaluateRequest req;
+    req.mutable_policy()->mutable_baseline();
+    req.set_count(count);
+    auto reader = stub->Evaluate(&ctx, req);
+    v1::EvaluateResponse resp;
+    bool signalled = false;
+    while (reader->Read(&resp)) {
+      if (resp.has_progress() && !signalled) {
+        running_.set_value();
+        signalled = true;
+      }
+      if (resp.has_result()) got_result_ = resp.result().summary().episodes() == static_cast<uint32_t>(count);
+    }
+    if (!signalled) running_.set_value();
+    return reader->Finish();
+  }
+
+  std::promise<void> running_;
+  bool got_result_ = false;
+  std::future<grpc::Status> call_;  // last: joined (destroyed) before the members it uses
+};
 
 TEST(EvalServerBinary, SigtermFlipsHealthLetsRunningCallsFinishThenExitsZero) {
   EvalServerProcess p({"--address", "127.0.0.1:0", "--drain-s", "0.5", "--shutdown-grace-s", "60",
                        "--threads-per-request", "1"});
   const std::string address = ListeningAddress(p);
   ASSERT_FALSE(address.empty());
-  std::promise<void> running;
-  bool got_result = false;
-  auto call = std::async(std::launch::async, [&] { return EvaluateBaseline(address, 4000, &running, &got_result); });
-  running.get_future().wait();
+  RunningEvaluate evaluate(address, 4000);
   p.Signal(SIGTERM);
   // During the drain the server still answers, NOT_SERVING.
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(CheckHealth(address), HealthCheckResponse::NOT_SERVING);
   // Past the drain the call is still running (seconds of work): the shutdown waits for it.
-  EXPECT_EQ(call.wait_for(std::chrono::milliseconds(600)), std::future_status::timeout);
-  const grpc::Status st = call.get();
+  EXPECT_EQ(evaluate.call().wait_for(std::chrono::milliseconds(600)), std::future_status::timeout);
+  const grpc::Status st = evaluate.call().get();
   EXPECT_TRUE(st.ok()) << st.error_message();
-  EXPECT_TRUE(got_result) << "the call in flight at SIGTERM did not deliver its result";
+  EXPECT_TRUE(evaluate.got_result()) << "the call in flight at SIGTERM did not deliver its result";
   EXPECT_EQ(p.Wait(std::chrono::seconds(30)), 0);
 }
 
@@ -179,18 +192,14 @@ TEST(EvalServerBinary, SigtermCancelsACallPastTheGraceAndStillExitsZero) {
   EvalServerProcess p({"--address", "127.0.0.1:0", "--shutdown-grace-s", "0.5"});
   const std::string address = ListeningAddress(p);
   ASSERT_FALSE(address.empty());
-  std::promise<void> running;
-  bool got_result = false;
-  // Minutes of work: only the shutdown can end it.
-  auto call = std::async(std::launch::async, [&] { return EvaluateBaseline(address, 100000, &running, &got_result); });
-  running.get_future().wait();
+  RunningEvaluate evaluate(address, 100000);  // minutes of work: only the shutdown can end it
   const auto t0 = std::chrono::steady_clock::now();
   p.Signal(SIGTERM);
   EXPECT_EQ(p.Wait(std::chrono::seconds(15)), 0);
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
-  const grpc::Status st = call.get();
+  const grpc::Status st = evaluate.call().get();
   EXPECT_FALSE(st.ok());
-  EXPECT_FALSE(got_result);
+  EXPECT_FALSE(evaluate.got_result());
 }
 
 }  // namespace
