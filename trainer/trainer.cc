@@ -531,7 +531,7 @@ TrainResult Run::Execute() {
   // Temporary files of writes a kill interrupted.
   for (const auto& dir : {fs::path(o_.out_dir), fs::path(o_.out_dir) / "actors"})
     for (const auto& entry : fs::directory_iterator(dir))
-      if (entry.path().extension() == ".tmp") fs::remove(entry.path());
+      if (entry.path().extension() == nn::kTemporaryFileSuffix) fs::remove(entry.path());
   const bool have_state = fs::exists(fs::path(o_.out_dir) / "state.apck");
   if (o_.resume && have_state) {
     LoadState();

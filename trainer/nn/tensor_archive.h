@@ -65,6 +65,9 @@ class TensorArchive {
 
 // Reads a whole file; throws std::runtime_error naming the path on failure.
 std::string ReadFileBytes(const std::string& path);
+// What WriteFileAtomically appends to `path` for its temporary file; one left
+// behind is a write a crash interrupted, safe to delete.
+inline constexpr char kTemporaryFileSuffix[] = ".tmp";
 // tmp file + fsync + rename + fsync of the directory; throws on failure.
 void WriteFileAtomically(const std::string& path, std::string_view bytes);
 
