@@ -57,7 +57,7 @@ TEST(Policy, FileRoundTripGivesIdenticalActions) {
   EXPECT_EQ(q.action_mode(), "gains");
   EXPECT_EQ(q.info()["note"], "test");
   const double deg = std::numbers::pi / 180;
-  for (const std::vector<double> obs : {std::vector<double>{0.0, 3.0, 10000.0},
+  for (const std::vector<double>& obs : {std::vector<double>{0.0, 3.0, 10000.0},
                                         std::vector<double>{15 * deg, 3.5, 8000.0},
                                         std::vector<double>{-20 * deg, 2.0, 14000.0}}) {
     const auto a = p.Act(obs), b = q.Act(obs);
