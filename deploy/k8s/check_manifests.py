@@ -8,7 +8,9 @@ Service selects some pod template and its targetPort names a container port;
 gRPC probes point at a container port; claimed PVCs exist; every container
 runs a program the image ships (deploy/Dockerfile AEROPILOT_PROGRAMS); the
 trainer's dns:/// target names a headless Service on that port, so gRPC sees
-every replica. Exit 0 if all hold, 1 with one line per problem otherwise.
+every replica; each server's --drain-s plus --shutdown-grace-s fits in the
+pod's terminationGracePeriodSeconds (else the kubelet's SIGKILL cuts the
+drain short). Exit 0 if all hold, 1 with one line per problem otherwise.
 
 Usage: /usr/bin/python3 deploy/k8s/check_manifests.py [DIR]
 """
@@ -39,6 +41,28 @@ def pod_specs(docs):
     for name, doc in docs:
         if doc.get("kind") in ("Deployment", "Job"):
             yield name, doc["metadata"]["name"], doc["spec"]["template"]
+
+
+# The servers' own defaults (server/common/shutdown_flags.h) and Kubernetes'.
+SHUTDOWN_FLAG_DEFAULTS = {"--drain-s": 0.0, "--shutdown-grace-s": 5.0}
+KUBERNETES_TERMINATION_GRACE_S = 30
+
+
+def shutdown_budget_problems(where, argv, pod_spec):
+    seconds = dict(SHUTDOWN_FLAG_DEFAULTS)
+    for flag in seconds:
+        if flag in argv:
+            i = argv.index(flag)
+            try:
+                seconds[flag] = float(argv[i + 1])
+            except (IndexError, ValueError):
+                return [f"{where}: {flag} needs a number of seconds"]
+    needed = sum(seconds.values())
+    allowed = pod_spec.get("terminationGracePeriodSeconds", KUBERNETES_TERMINATION_GRACE_S)
+    if needed >= allowed:
+        return [f"{where}: --drain-s + --shutdown-grace-s = {needed:g} s does not fit in "
+                f"terminationGracePeriodSeconds {allowed}"]
+    return []
 
 
 def check(directory):
@@ -98,6 +122,7 @@ def check(directory):
             if argv and argv[0] in ("aeropilot-env-server", "aeropilot-eval-server"):
                 if "--address" not in argv or not argv[argv.index("--address") + 1].startswith("0.0.0.0:"):
                     problems.append(f"{name}: {cname} must bind 0.0.0.0 explicitly (--address 0.0.0.0:PORT)")
+                problems += shutdown_budget_problems(f"{name}: {cname}", argv, spec)
             for i, arg in enumerate(argv):
                 if arg == "--target" and i + 1 < len(argv):
                     target = argv[i + 1]

@@ -27,6 +27,7 @@ spec:
     metadata:
       labels: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: eval-server}
     spec:
+      # Long enough for --drain-s plus --shutdown-grace-s.
       terminationGracePeriodSeconds: 20
       securityContext:
         runAsNonRoot: true
@@ -39,7 +40,7 @@ spec:
           imagePullPolicy: IfNotPresent
           args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
                  "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
-                 "--allow-checkpoint-paths"]
+                 "--allow-checkpoint-paths", "--drain-s", "5", "--shutdown-grace-s", "10"]
           ports:
             - name: grpc
               containerPort: 50051
