@@ -16,3 +16,11 @@ target_compile_definitions(deploy_probes_test PRIVATE
   AEROPILOT_EVALUATE="$<TARGET_FILE:aeropilot-evaluate>")
 gtest_discover_tests(deploy_probes_test TEST_PREFIX "deploy." DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS deploy)
+
+# The offline k8s manifest checker against broken copies of deploy/k8s
+# (python3-yaml, Debian's interpreter as the Python client's tests).
+add_test(NAME deploy.check_manifests
+         COMMAND ${AEROPILOT_PYTHON} -m pytest -q -p no:cacheprovider
+                 ${CMAKE_CURRENT_SOURCE_DIR}/check_manifests_test.py
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(deploy.check_manifests PROPERTIES TIMEOUT 120 LABELS deploy)
