@@ -11,6 +11,8 @@
 
 #include <chrono>
 #include <cstdio>
+#include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -29,17 +31,33 @@ struct Poll {
   std::string problem;  // empty: every resolved replica answered
 };
 
+// One channel per replica address for the whole run: a retry reuses the
+// connection (and TLS session) a replica already has, and a replica that
+// appears later gets its own.
+using Channels = std::map<std::string, std::shared_ptr<grpc::Channel>>;
+
+// gRPC's reconnect backoff grows to 120 s; a replica that is still starting
+// must be retried about as often as the probe polls.
+grpc::ChannelArguments ProbeChannelArguments() {
+  grpc::ChannelArguments arguments;
+  arguments.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
+  return arguments;
+}
+
 Poll PollOnce(const std::string& host, int port, int timeout_ms,
-              const aeropilot::common::ClientSecurityOptions& security) {
+              const aeropilot::common::ClientSecurityOptions& security, Channels* channels) {
   Poll poll;
   const auto addresses = aeropilot::deploy::ResolveAddresses(host, port, &poll.problem);
   for (const auto& address : addresses) {
-    std::string error;
-    auto channel =
-        aeropilot::common::CreateClientChannel(address, security, grpc::ChannelArguments(), &error);
-    if (!channel) {  // checked before the first poll; files may change meanwhile
-      poll.problem = error;
-      continue;
+    auto& channel = (*channels)[address];
+    if (!channel) {
+      std::string error;
+      channel = aeropilot::common::CreateClientChannel(address, security, ProbeChannelArguments(),
+                                                       &error);
+      if (!channel) {  // checked before the first poll; files may change meanwhile
+        poll.problem = error;
+        continue;
+      }
     }
     auto stub = aeropilot::v1::EnvService::NewStub(channel);
     grpc::ClientContext context;
@@ -103,9 +121,10 @@ int main(int argc, char** argv) {
   }
 
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
+  Channels channels;
   Poll poll;
   for (;;) {
-    poll = PollOnce(host, port, timeout_ms, security);
+    poll = PollOnce(host, port, timeout_ms, security, &channels);
     const bool enough = poll.problem.empty() && static_cast<int>(poll.replicas.size()) >= expect;
     if (enough || std::chrono::steady_clock::now() >= give_up) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(500));

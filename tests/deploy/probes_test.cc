@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <future>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -397,6 +398,35 @@ TEST_F(ProbeBinariesTest, EnvStatsStaysPlaintextByDefault) {
   const auto run = EnvStats(*plain_env_, {});
   EXPECT_EQ(run.exit_code, 0) << Describe(run);
   EXPECT_EQ(nlohmann::json::parse(run.out).size(), 1u) << run.out;
+}
+
+// A replica still starting when the probe begins (compose brings replicas up
+// together): the probe keeps polling its address and counts it once it
+// answers. Its channel is kept across polls, so this also checks that a
+// channel whose first connection failed recovers within --wait-s.
+TEST_F(ProbeBinariesTest, EnvStatsWaitsForAReplicaThatStartsLate) {
+  std::string port;
+  {
+    const auto reserved = StartEnv({});  // a loopback port nobody else picked
+    ASSERT_NE(reserved, nullptr);
+    port = Port(reserved->address());
+  }  // closed: nobody listens there now
+  auto probe = std::async(std::launch::async, [&] {
+    return Launch(AEROPILOT_ENV_STATS, {"--host", "127.0.0.1", "--port", port, "--wait-s", "15",
+                                        "--timeout-ms", "500"});
+  });
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // a few failed polls
+  aeropilot::env::EnvServerConfig config;
+  config.address = "127.0.0.1:" + port;
+  config.threads = 1;
+  aeropilot::env::EnvServer late(config);
+  std::string error;
+  ASSERT_TRUE(late.Start(&error)) << error;
+  const auto run = probe.get();
+  EXPECT_EQ(run.exit_code, 0) << Describe(run);
+  const auto replicas = nlohmann::json::parse(run.out);
+  ASSERT_EQ(replicas.size(), 1u) << run.out;
+  EXPECT_EQ(replicas[0]["address"], "127.0.0.1:" + port);
 }
 
 // --- aeropilot-evaluate ---
