@@ -132,6 +132,11 @@ class Run {
   void ConnectAll();
   bool Reconnect(Worker& w, std::chrono::milliseconds timeout);
   void WorkerDown(Worker& w);
+  // The worker's episodes are gone with its old stream: running ones count
+  // as abandoned, reserved ones are released, every slot is idle again.
+  void DropSlots(Worker& w);
+  // Marks the worker down until its next retry, doubling the wait (to 10 s).
+  void BackOff(Worker& w);
   bool ResetSlots(Worker& w);
   void StartEpisode(Slot& s, const v1::EpisodeResult& r);
   void Observe(Slot& s, const v1::EpisodeResult& r);
@@ -200,23 +205,12 @@ void Run::ConnectAll() {
 
 bool Run::Reconnect(Worker& w, std::chrono::milliseconds timeout) {
   if (!w.session->Open(timeout)) {
-    w.up = false;
-    w.retry_at = Clock::now() + std::chrono::milliseconds(static_cast<int>(w.backoff_s * 1000));
-    w.backoff_s = std::min(2.0 * w.backoff_s, 10.0);
+    BackOff(w);
     return false;
   }
   w.up = true;
   w.backoff_s = 0.5;
-  for (auto& s : w.slots) {
-    s.episode_id = 0;
-    if (s.live) {
-      --in_flight_;
-      ++abandoned_;
-    }
-    if (s.needs_reset) --reserved_;
-    s.live = false;
-    s.needs_reset = false;
-  }
+  DropSlots(w);
   return true;
 }
 
@@ -225,6 +219,12 @@ void Run::WorkerDown(Worker& w) {
   for (const auto& s : w.slots) running += s.live ? 1 : 0;
   spdlog::warn("lost {}: {}; its {} running episodes are dropped, retrying with backoff",
                w.session->target(), w.session->last_error(), running);
+  DropSlots(w);
+  w.session->Close();
+  BackOff(w);
+}
+
+void Run::DropSlots(Worker& w) {
   for (auto& s : w.slots) {
     if (s.live) {
       --in_flight_;
@@ -235,7 +235,9 @@ void Run::WorkerDown(Worker& w) {
     s.needs_reset = false;
     s.episode_id = 0;
   }
-  w.session->Close();
+}
+
+void Run::BackOff(Worker& w) {
   w.up = false;
   w.retry_at = Clock::now() + std::chrono::milliseconds(static_cast<int>(w.backoff_s * 1000));
   w.backoff_s = std::min(2.0 * w.backoff_s, 10.0);
