@@ -225,9 +225,10 @@ class ProbeBinariesTest : public ::testing::Test {
   }
 
   static std::unique_ptr<aeropilot::env::EnvServer> StartEnv(
-      const aeropilot::common::ServerSecurityOptions& security) {
+      const aeropilot::common::ServerSecurityOptions& security,
+      const std::string& address = "127.0.0.1:0") {
     aeropilot::env::EnvServerConfig config;
-    config.address = "127.0.0.1:0";
+    config.address = address;
     config.threads = 1;
     config.security = security;
     auto server = std::make_unique<aeropilot::env::EnvServer>(config);
@@ -416,12 +417,8 @@ TEST_F(ProbeBinariesTest, EnvStatsWaitsForAReplicaThatStartsLate) {
                                         "--timeout-ms", "500"});
   });
   std::this_thread::sleep_for(std::chrono::seconds(2));  // a few failed polls
-  aeropilot::env::EnvServerConfig config;
-  config.address = "127.0.0.1:" + port;
-  config.threads = 1;
-  aeropilot::env::EnvServer late(config);
-  std::string error;
-  ASSERT_TRUE(late.Start(&error)) << error;
+  const auto late = StartEnv({}, "127.0.0.1:" + port);
+  ASSERT_NE(late, nullptr);
   const auto run = probe.get();
   EXPECT_EQ(run.exit_code, 0) << Describe(run);
   const auto replicas = nlohmann::json::parse(run.out);
