@@ -5,7 +5,7 @@ if(TARGET aeropilot_proto)
     SOURCES ${CMAKE_CURRENT_LIST_DIR}/load_env_main.cc
             ${CMAKE_CURRENT_LIST_DIR}/load_client.cc
             ${CMAKE_CURRENT_LIST_DIR}/load_server_process.cc
-    LIBS aeropilot_proto aeropilot_server_common gRPC::grpc++ CLI11::CLI11
+    LIBS aeropilot_proto aeropilot_rpc gRPC::grpc++ CLI11::CLI11
          nlohmann_json::nlohmann_json)
   target_include_directories(aeropilot-load-env PRIVATE ${PROJECT_SOURCE_DIR})
   if(TARGET aeropilot-env-server)

@@ -35,7 +35,7 @@ bool LoadClient::Open() {
   args.SetInt("aeropilot.load_client", config_.client_index);
   args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
   std::string error;
-  channel_ = common::CreateClientChannel(config_.target, config_.security, args, &error);
+  channel_ = rpc::CreateClientChannel(config_.target, config_.security, args, &error);
   if (!channel_) return Fail(error);
   if (!channel_->WaitForConnected(std::chrono::system_clock::now() + config_.rpc_deadline)) {
     return Fail("cannot connect to " + config_.target);

@@ -13,7 +13,7 @@
 #include <grpcpp/channel.h>
 
 #include "aeropilot/v1/env.grpc.pb.h"
-#include "server/common/client_security.h"
+#include "rpc/client_security.h"
 
 namespace aeropilot::bench {
 
@@ -27,7 +27,7 @@ struct LoadClientConfig {
   uint64_t seed = 1;           // episode seeds are seed * 1'000'000 + index
   std::chrono::seconds rpc_deadline{30};
   int client_index = 0;        // makes the connection distinct from the others'
-  common::ClientSecurityOptions security;  // TLS / token, to measure their cost
+  rpc::ClientSecurityOptions security;  // TLS / token, to measure their cost
 };
 
 struct LoadClientResult {

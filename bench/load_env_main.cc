@@ -28,8 +28,8 @@
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "bench/load_client.h"
 #include "bench/load_server_process.h"
-#include "server/common/client_security.h"
-#include "server/common/security_flags.h"
+#include "rpc/client_security.h"
+#include "rpc/security_flags.h"
 
 namespace {
 
@@ -81,10 +81,10 @@ json Percentiles(std::vector<float> v) {
           {"max_us", v.back()}};
 }
 
-bool LiveEpisodes(const std::string& target, const aeropilot::common::ClientSecurityOptions& security,
+bool LiveEpisodes(const std::string& target, const aeropilot::rpc::ClientSecurityOptions& security,
                   uint64_t* live) {
   std::string error;
-  auto channel = aeropilot::common::CreateClientChannel(target, security, {}, &error);
+  auto channel = aeropilot::rpc::CreateClientChannel(target, security, {}, &error);
   if (!channel) return false;
   auto stub = aeropilot::v1::EnvService::NewStub(channel);
   grpc::ClientContext context;
@@ -125,8 +125,8 @@ int main(int argc, char** argv) {
   app.add_option("--server-log", s.server_log, "Server stderr")->capture_default_str();
   // The client half; the server's flags go through --server-arg (e.g.
   // --server-arg=--tls-cert=server.pem --server-arg=--auth-token-file=token).
-  aeropilot::common::ClientSecurityOptions security;
-  aeropilot::common::AddClientSecurityFlags(app, &security);
+  aeropilot::rpc::ClientSecurityOptions security;
+  aeropilot::rpc::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
   if (s.episodes < s.clients) {
     std::cerr << "--episodes: must be at least --clients (" << s.clients << ")\n";

@@ -14,11 +14,12 @@ function(aeropilot_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
 endfunction()
 
-# Reference trajectories from the independent implementation (../shared).
-set(AEROPILOT_REFERENCE_DIR "${PROJECT_SOURCE_DIR}/../shared/reference"
+# Reference trajectories from the independent implementation, committed with
+# their README under tests/data/reference (the repository stands alone).
+set(AEROPILOT_REFERENCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data/reference"
     CACHE PATH "Directory holding cases.json and the reference CSVs")
 
-foreach(dir sim env eval trainer tools python hardening deploy)
+foreach(dir architecture sim nn env eval trainer tools python hardening deploy)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,15 +1,3 @@
-# aeropilot_nn: networks, Adam, checkpoint format and Policy; no gRPC (the eval
-# server links it to run checkpoints in-process).
-add_library(aeropilot_nn
-  nn/mlp.cc
-  nn/adam.cc
-  nn/tensor_archive.cc
-  nn/action_map.cc
-  nn/observation_normaliser.cc
-  nn/policy.cc)
-target_include_directories(aeropilot_nn PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_nn PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
-
 # aeropilot_ddpg: agent, replay buffer, OU noise, configuration; no gRPC.
 add_library(aeropilot_ddpg
   ddpg/ou_noise.cc
@@ -24,7 +12,7 @@ add_library(aeropilot_trainer
   state_features.cc
   config_flags.cc
   trainer.cc)
-target_link_libraries(aeropilot_trainer PUBLIC aeropilot_ddpg aeropilot_proto aeropilot_server_common
+target_link_libraries(aeropilot_trainer PUBLIC aeropilot_ddpg aeropilot_proto aeropilot_rpc
                       spdlog::spdlog CLI11::CLI11)
 
 add_executable(aeropilot-train main.cc)

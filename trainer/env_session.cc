@@ -17,7 +17,7 @@ namespace {
 // this is pick_first. The channel lives while a session holds it: when all
 // let go, the next Open gets a fresh one. `*created` tells whether this call made the channel.
 std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
-                                             const common::ClientSecurityOptions& security,
+                                             const rpc::ClientSecurityOptions& security,
                                              const grpc::ChannelArguments& args,
                                              std::string* error, bool* created) {
   static std::mutex mu;
@@ -29,7 +29,7 @@ std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
   std::lock_guard lock(mu);
   *created = false;
   if (auto existing = channels[key].lock()) return existing;
-  auto channel = common::CreateClientChannel(target, security, args, error);
+  auto channel = rpc::CreateClientChannel(target, security, args, error);
   if (channel) channels[key] = channel;
   *created = channel != nullptr;
   return channel;
@@ -46,7 +46,7 @@ constexpr std::chrono::milliseconds kSettleAfterFirstConnect{200};
 
 }  // namespace
 
-EnvSession::EnvSession(std::string target, common::ClientSecurityOptions security)
+EnvSession::EnvSession(std::string target, rpc::ClientSecurityOptions security)
     : target_(std::move(target)), security_(std::move(security)) {}
 
 EnvSession::~EnvSession() { Close(); }

@@ -11,14 +11,14 @@
 #include <grpcpp/grpcpp.h>
 
 #include "aeropilot/v1/env.grpc.pb.h"
-#include "server/common/client_security.h"
+#include "rpc/client_security.h"
 
 namespace aeropilot::trainer {
 
 class EnvSession {
  public:
   // `security`: TLS / mTLS / bearer token of the connection (default plaintext).
-  explicit EnvSession(std::string target, common::ClientSecurityOptions security = {});
+  explicit EnvSession(std::string target, rpc::ClientSecurityOptions security = {});
   ~EnvSession();
   EnvSession(const EnvSession&) = delete;
   EnvSession& operator=(const EnvSession&) = delete;
@@ -47,7 +47,7 @@ class EnvSession {
   void Broken(const std::string& what);
 
   std::string target_;
-  common::ClientSecurityOptions security_;
+  rpc::ClientSecurityOptions security_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::EnvService::Stub> stub_;
   std::unique_ptr<grpc::ClientContext> context_;

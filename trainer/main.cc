@@ -11,7 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
-#include "server/common/security_flags.h"
+#include "rpc/security_flags.h"
 #include "trainer/config_flags.h"
 #include "trainer/ddpg/config.h"
 #include "trainer/trainer.h"
@@ -34,15 +34,15 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "No progress line");
   app.add_option("--log-level", log_level, "spdlog level (trace..off)");
   trainer::AddConfigFlags(app, &overrides);
-  common::ClientSecurityOptions security;
-  common::AddClientSecurityFlags(app, &security);
+  rpc::ClientSecurityOptions security;
+  rpc::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (targets.empty()) targets.push_back("127.0.0.1:50051");
   {
     // Bad TLS / token settings are configuration errors, not a lost server.
     std::string error;
-    if (!common::CreateClientChannel(targets.front(), security, {}, &error)) {
+    if (!rpc::CreateClientChannel(targets.front(), security, {}, &error)) {
       std::cerr << error << "\n";
       return 2;
     }

@@ -20,9 +20,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "server/common/security_flags.h"
+#include "rpc/security_flags.h"
 #include "trainer/env_session.h"
-#include "trainer/nn/policy.h"
+#include "nn/policy.h"
 
 namespace {
 
@@ -45,8 +45,8 @@ int main(int argc, char** argv) {
   int count = 200, substeps = 5, max_steps = 200;
   double alpha_max_deg = 60.0, penalty = 10.0;
   app.add_option("--target", target, "Env server HOST:PORT");
-  aeropilot::common::ClientSecurityOptions security;
-  aeropilot::common::AddClientSecurityFlags(app, &security);
+  aeropilot::rpc::ClientSecurityOptions security;
+  aeropilot::rpc::AddClientSecurityFlags(app, &security);
   auto* p = app.add_option("--policy", policy_path, "Policy checkpoint (*.apck)");
   app.add_option("--gains", gains_text, "Constant gains K_DC,K_A,K_I,K_g instead of a policy")->excludes(p);
   app.add_option("--count", count, "Number of starts")->check(CLI::Range(1, 4096));

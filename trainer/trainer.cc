@@ -22,8 +22,9 @@
 #include "trainer/ddpg/ou_noise.h"
 #include "trainer/ddpg/replay_buffer.h"
 #include "trainer/env_session.h"
-#include "trainer/nn/policy.h"
+#include "nn/policy.h"
 #include "trainer/state_features.h"
+#include "util/splitmix64.h"
 
 namespace aeropilot::trainer {
 
@@ -37,13 +38,9 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-// SplitMix64: decorrelated per-episode seeds from (run seed, episode index).
-uint64_t Mix(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
+// Decorrelated per-episode seeds from (run seed, episode index).
+using util::Mix64;
+constexpr auto Mix = Mix64;
 uint64_t EpisodeSeed(uint64_t run_seed, int64_t index) {
   return Mix(Mix(run_seed) ^ static_cast<uint64_t>(index));
 }

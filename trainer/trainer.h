@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "server/common/client_security.h"
+#include "rpc/client_security.h"
 #include "trainer/ddpg/config.h"
 
 namespace aeropilot::trainer {
@@ -23,7 +23,7 @@ struct TrainerOptions {
   std::string out_dir;
   bool resume = false;               // continue from out_dir/state.apck
   bool progress = true;              // the progress line on stdout
-  common::ClientSecurityOptions security;  // TLS / mTLS / token of every env connection
+  rpc::ClientSecurityOptions security;  // TLS / mTLS / token of every env connection
 };
 
 enum class StopReason { kCompleted, kTimeLimit, kServerLost, kInterrupted };

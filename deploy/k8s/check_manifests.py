@@ -43,7 +43,7 @@ def pod_specs(docs):
             yield name, doc["metadata"]["name"], doc["spec"]["template"]
 
 
-# The servers' own defaults (server/common/shutdown_flags.h) and Kubernetes'.
+# The servers' own defaults (rpc/shutdown_flags.h) and Kubernetes'.
 SHUTDOWN_FLAG_DEFAULTS = {"--drain-s": 0.0, "--shutdown-grace-s": 5.0}
 KUBERNETES_TERMINATION_GRACE_S = 30
 

@@ -1,7 +1,7 @@
 # Small gRPC clients for deployments: a grpc.health.v1 probe (the image's
 # HEALTHCHECK), a per-replica EnvService.Stats reader and a one-call
 # EvalService check (deploy/test.sh). All take the client security flags of
-# aeropilot-train (server/common: TLS, mTLS, bearer token).
+# aeropilot-train (rpc: TLS, mTLS, bearer token).
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(health_proto ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/health.proto)
 set(health_base ${gen_dir}/grpc/health/v1/health)
@@ -24,7 +24,7 @@ target_compile_options(aeropilot_health_proto PRIVATE -w)
 
 add_library(aeropilot_deploy_probes health_check.cc resolve_addresses.cc)
 target_include_directories(aeropilot_deploy_probes PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_deploy_probes PUBLIC aeropilot_health_proto aeropilot_server_common
+target_link_libraries(aeropilot_deploy_probes PUBLIC aeropilot_health_proto aeropilot_rpc
                       gRPC::grpc++)
 
 add_executable(aeropilot-health-probe health_probe_main.cc)

@@ -21,8 +21,8 @@
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "deploy/probes/health_check.h"
 #include "deploy/probes/resolve_addresses.h"
-#include "server/common/client_security.h"
-#include "server/common/security_flags.h"
+#include "rpc/client_security.h"
+#include "rpc/security_flags.h"
 
 namespace {
 
@@ -45,14 +45,14 @@ grpc::ChannelArguments ProbeChannelArguments() {
 }
 
 Poll PollOnce(const std::string& host, int port, int timeout_ms,
-              const aeropilot::common::ClientSecurityOptions& security, Channels* channels) {
+              const aeropilot::rpc::ClientSecurityOptions& security, Channels* channels) {
   Poll poll;
   const auto addresses = aeropilot::deploy::ResolveAddresses(host, port, &poll.problem);
   for (const auto& address : addresses) {
     auto& channel = (*channels)[address];
     if (!channel) {
       std::string error;
-      channel = aeropilot::common::CreateClientChannel(address, security, ProbeChannelArguments(),
+      channel = aeropilot::rpc::CreateClientChannel(address, security, ProbeChannelArguments(),
                                                        &error);
       if (!channel) {  // checked before the first poll; files may change meanwhile
         poll.problem = error;
@@ -104,8 +104,8 @@ int main(int argc, char** argv) {
   app.add_option("--timeout-ms", timeout_ms, "deadline of each Stats call")
       ->check(CLI::Range(1, 600000))
       ->capture_default_str();
-  aeropilot::common::ClientSecurityOptions security;
-  aeropilot::common::AddClientSecurityFlags(app, &security);
+  aeropilot::rpc::ClientSecurityOptions security;
+  aeropilot::rpc::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
 
   // Each replica is called by its IP address, so by default the server
@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
   if (security.uses_tls() && security.tls_server_name.empty()) security.tls_server_name = host;
   {
     std::string error;
-    if (!aeropilot::common::CreateClientChannel(host + ":" + std::to_string(port), security,
+    if (!aeropilot::rpc::CreateClientChannel(host + ":" + std::to_string(port), security,
                                                 grpc::ChannelArguments(), &error)) {
       std::fprintf(stderr, "aeropilot-env-stats: %s\n", error.c_str());
       return 2;

@@ -19,8 +19,8 @@
 
 #include "aeropilot/v1/eval.grpc.pb.h"
 #include "deploy/probes/health_check.h"
-#include "server/common/client_security.h"
-#include "server/common/security_flags.h"
+#include "rpc/client_security.h"
+#include "rpc/security_flags.h"
 
 int main(int argc, char** argv) {
   std::string address = "127.0.0.1:50052";
@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
   app.add_option("--min-fraction-stable", min_fraction_stable,
                  "fail unless at least this fraction of episodes is stable (default: no check)")
       ->check(CLI::Range(0.0, 1.0));
-  aeropilot::common::ClientSecurityOptions security;
-  aeropilot::common::AddClientSecurityFlags(app, &security);
+  aeropilot::rpc::ClientSecurityOptions security;
+  aeropilot::rpc::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
   if (checkpoint.empty() && !baseline) {
     std::fprintf(stderr, "aeropilot-evaluate: give --checkpoint FILE or --baseline\n");
@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);
   std::string channel_error;
-  auto channel = aeropilot::common::CreateClientChannel(address, security, args, &channel_error);
+  auto channel = aeropilot::rpc::CreateClientChannel(address, security, args, &channel_error);
   if (!channel) {
     std::fprintf(stderr, "aeropilot-evaluate: %s\n", channel_error.c_str());
     return 2;

@@ -45,9 +45,9 @@ HealthResult CheckHealth(const std::shared_ptr<grpc::Channel>& channel, const st
 
 HealthResult CheckHealth(const std::string& target, const std::string& service,
                          std::chrono::milliseconds timeout,
-                         const common::ClientSecurityOptions& security) {
+                         const rpc::ClientSecurityOptions& security) {
   std::string error;
-  auto channel = common::CreateClientChannel(target, security, grpc::ChannelArguments(), &error);
+  auto channel = rpc::CreateClientChannel(target, security, grpc::ChannelArguments(), &error);
   if (!channel) return {false, error, true};
   return CheckHealth(channel, service, timeout);
 }

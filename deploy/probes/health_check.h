@@ -9,7 +9,7 @@
 
 #include <grpcpp/channel.h>
 
-#include "server/common/client_security.h"
+#include "rpc/client_security.h"
 
 namespace aeropilot::deploy {
 
@@ -24,13 +24,13 @@ struct HealthResult {
 
 // Asks the server at `target` (any gRPC target: "host:port", "dns:///name:port")
 // whether `service` ("" for the whole server) is SERVING, over a channel made
-// by common::CreateClientChannel from `security` (default: plaintext, no
+// by rpc::CreateClientChannel from `security` (default: plaintext, no
 // token). The servers leave health open, so no token is needed, but a TLS
 // server needs --tls-ca (or --tls). Never throws; waits at most `timeout`
 // including connection set-up.
 HealthResult CheckHealth(const std::string& target, const std::string& service,
                          std::chrono::milliseconds timeout,
-                         const common::ClientSecurityOptions& security = {});
+                         const rpc::ClientSecurityOptions& security = {});
 
 // The same over an existing channel.
 HealthResult CheckHealth(const std::shared_ptr<grpc::Channel>& channel, const std::string& service,

@@ -11,14 +11,14 @@
 #include <string>
 
 #include "deploy/probes/health_check.h"
-#include "server/common/security_flags.h"
+#include "rpc/security_flags.h"
 
 int main(int argc, char** argv) {
   std::string address = "127.0.0.1:50051";
   std::string service;
   int timeout_ms = 2000;
   bool quiet = false;
-  aeropilot::common::ClientSecurityOptions security;
+  aeropilot::rpc::ClientSecurityOptions security;
 
   CLI::App app{"Check a gRPC server through grpc.health.v1 (exit 0: SERVING, 1: not)"};
   app.add_option("--address", address, "gRPC target, e.g. 127.0.0.1:50051 or dns:///env-server:50051")
@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 600000))
       ->capture_default_str();
   app.add_flag("--quiet", quiet, "print nothing when serving");
-  aeropilot::common::AddClientSecurityFlags(app, &security);
+  aeropilot::rpc::AddClientSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
 
   const auto result = aeropilot::deploy::CheckHealth(address, service,

@@ -13,8 +13,8 @@ target_link_libraries(aeropilot_env PUBLIC
   aeropilot_sim aeropilot_proto gRPC::grpc++ gRPC::grpc++_reflection spdlog::spdlog
   absl::synchronization Threads::Threads)
 
-# TLS / mTLS / bearer-token credentials (server/common).
-target_link_libraries(aeropilot_env PUBLIC aeropilot_server_common)
+# TLS / mTLS / bearer-token credentials (rpc).
+target_link_libraries(aeropilot_env PUBLIC aeropilot_rpc)
 
 add_executable(aeropilot-env-server main.cc)
 target_link_libraries(aeropilot-env-server PRIVATE aeropilot_env CLI11::CLI11)

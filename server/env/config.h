@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string>
 
-#include "server/common/server_security.h"
+#include "rpc/server_security.h"
 
 namespace aeropilot::env {
 
@@ -31,7 +31,7 @@ struct EnvServerConfig {
   int keepalive_time_ms = 30000;
   int keepalive_timeout_ms = 10000;
   // TLS / mTLS / bearer token (docs/security.md); default plaintext, no token.
-  common::ServerSecurityOptions security;
+  rpc::ServerSecurityOptions security;
 };
 
 // Returns an empty string if the settings are usable, else what is wrong.

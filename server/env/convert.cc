@@ -38,6 +38,9 @@ std::string ToEpisodeRequest(const v1::EpisodeOptions& o, const std::string& pre
   }
   if (o.has_substeps()) out->substeps = o.substeps();
   if (o.has_max_steps()) out->max_steps = o.max_steps();
+  if (o.has_alpha_limit_deg()) out->alpha_limit_deg = o.alpha_limit_deg();
+  if (o.has_reward_floor()) out->reward_floor = o.reward_floor();
+  if (o.has_diverged_step_reward()) out->diverged_step_reward = o.diverged_step_reward();
   if (o.aero_scale_size() != 0) {
     if (o.aero_scale_size() != sim::kAeroCoefficientCount) {
       return prefix + "aero_scale: " + std::to_string(o.aero_scale_size()) +
@@ -89,6 +92,10 @@ void FillResolvedOptions(const sim::EpisodeRequest& request, const sim::EpisodeC
   scale->Reserve(sim::kAeroCoefficientCount);
   for (double f : config.aero_scale) scale->AddAlreadyReserved(f);
   out->set_max_steps(static_cast<uint32_t>(config.max_steps));
+  // Echoed as requested (exact); unset limits stay unset: "none".
+  if (request.alpha_limit_deg) out->set_alpha_limit_deg(*request.alpha_limit_deg);
+  if (request.reward_floor) out->set_reward_floor(*request.reward_floor);
+  out->set_diverged_step_reward(config.diverged_step_reward);
 }
 
 void FillState(const sim::EpisodeSnapshot& s, v1::State* out) {

@@ -13,7 +13,8 @@
 
 #include "server/env/convert.h"
 #include "server/sim/action_space.h"
-#include "server/sim/options.h"
+include "server/sim/options.h"
+#include "util/splitmix64.h"
 
 namespace aeropilot::env {
 namespace {
@@ -103,13 +104,6 @@ bool PlainlyValidAction(sim::ActionMode mode, std::span<const double> action) {
   return true;
 }
 
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
-
 uint64_t RandomBase() {
   std::random_device rd;
   return (static_cast<uint64_t>(rd()) << 32) ^ rd() ^
@@ -167,7 +161,7 @@ EnvCore::~EnvCore() {
 }
 
 uint64_t EnvCore::FreshSeed() {
-  return SplitMix64(seed_base_ + seed_counter_.fetch_add(1, std::memory_order_relaxed));
+  return util::Mix64(seed_base_ + seed_counter_.fetch_add(1, std::memory_order_relaxed));
 }
 
 void EnvCore::ReaperLoop() {

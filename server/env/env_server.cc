@@ -1,7 +1,7 @@
 #include "server/env/env_server.h"
 
-#include "server/common/parse_status_interceptor.h"
-#include "server/common/server_security.h"
+#include "rpc/parse_status_interceptor.h"
+#include "rpc/server_security.h"
 
 #include <malloc.h>
 
@@ -83,7 +83,7 @@ bool EnvServer::Start(std::string* error) {
 
   std::string security_error;
   const auto credentials =
-      common::MakeServerCredentials(config_.security, config_.address, &security_error);
+      rpc::MakeServerCredentials(config_.security, config_.address, &security_error);
   if (!credentials) {
     *error = security_error;
     return false;
@@ -108,7 +108,7 @@ bool EnvServer::Start(std::string* error) {
   // Clients may ping (their own keepalive) every 10 s without being cut off.
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
-  interceptors.push_back(common::MakeParseStatusInterceptorFactory());
+  interceptors.push_back(rpc::MakeParseStatusInterceptorFactory());
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   server_ = builder.BuildAndStart();
   if (!server_ || port_ == 0) {

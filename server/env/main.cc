@@ -17,15 +17,15 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
-#include "server/common/security_flags.h"
-#include "server/common/shutdown_flags.h"
+#include "rpc/security_flags.h"
+#include "rpc/shutdown_flags.h"
 #include "server/env/env_server.h"
 
 int main(int argc, char** argv) {
   using aeropilot::env::EnvServerConfig;
   EnvServerConfig config;
   std::string log_level = "info";
-  aeropilot::common::ShutdownOptions shutdown;
+  aeropilot::rpc::ShutdownOptions shutdown;
   int port = -1;
 
   CLI::App app{"aeropilot environment server (aeropilot.v1.EnvService over gRPC)"};
@@ -55,8 +55,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--server-id", config.server_id, "Identity reported by Stats (default: host name)");
-  aeropilot::common::AddShutdownFlags(app, &shutdown);
-  aeropilot::common::AddServerSecurityFlags(app, &config.security);
+  aeropilot::rpc::AddShutdownFlags(app, &shutdown);
+  aeropilot::rpc::AddServerSecurityFlags(app, &config.security);
   CLI11_PARSE(app, argc, argv);
 
   auto logger = spdlog::stderr_color_mt("env");
@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
                server.address(), config.limits.max_episodes,
                config.limits.max_episodes_per_session, config.limits.max_batch,
                config.limits.idle_expiry_s, server.core().workers());
-  spdlog::info("access: {}", aeropilot::common::DescribeServerSecurity(config.security));
+  spdlog::info("access: {}", aeropilot::rpc::DescribeServerSecurity(config.security));
   std::cout << "listening on " << server.address() << std::endl;
 
   int sig = 0;

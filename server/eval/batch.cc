@@ -4,18 +4,18 @@
 #include <cmath>
 #include <thread>
 
-#include "server/sim/random.h"
+#include "util/splitmix64.h"
 
 namespace aeropilot::eval {
 
 uint64_t SeedFor(uint64_t seed, uint64_t i) {
-  sim::SplitMix64 a(seed);
-  sim::SplitMix64 b(a.Next() ^ (i * 0xd1b54a32d192ed03ULL));
+  util::SplitMix64 a(seed);
+  util::SplitMix64 b(a.Next() ^ (i * 0xd1b54a32d192ed03ULL));
   return b.Next();
 }
 
 sim::AeroScale DrawAeroScale(uint64_t seed, double u) {
-  sim::SplitMix64 rng(seed);
+  util::SplitMix64 rng(seed);
   sim::AeroScale s;
   for (double& f : s) f = rng.Uniform(1.0 - u, 1.0 + u);
   return s;

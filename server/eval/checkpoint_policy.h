@@ -8,7 +8,7 @@
 #include <string_view>
 
 #include "server/eval/gain_policy.h"
-#include "trainer/nn/policy.h"
+#include "nn/policy.h"
 
 namespace aeropilot::eval {
 

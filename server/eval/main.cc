@@ -13,10 +13,10 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
-#include "server/common/parse_status_interceptor.h"
-#include "server/common/security_flags.h"
-#include "server/common/shutdown_flags.h"
-#include "server/common/server_security.h"
+#include "rpc/parse_status_interceptor.h"
+#include "rpc/security_flags.h"
+#include "rpc/shutdown_flags.h"
+#include "rpc/server_security.h"
 #include "server/eval/eval_service.h"
 #include "server/eval/gain_table.h"
 
@@ -35,8 +35,8 @@ int main(int argc, char** argv) {
   aeropilot::eval::EvalServiceOptions opt;
   opt.threads_per_request = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int max_message_mb = 256;
-  aeropilot::common::ShutdownOptions shutdown;
-  aeropilot::common::ServerSecurityOptions security;
+  aeropilot::rpc::ShutdownOptions shutdown;
+  aeropilot::rpc::ServerSecurityOptions security;
   app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
   app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
       ->capture_default_str();
@@ -55,8 +55,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--allow-checkpoint-paths", opt.allow_checkpoint_paths,
                "let Policy.checkpoint_path read files on this server");
-  aeropilot::common::AddShutdownFlags(app, &shutdown);
-  aeropilot::common::AddServerSecurityFlags(app, &security);
+  aeropilot::rpc::AddShutdownFlags(app, &shutdown);
+  aeropilot::rpc::AddServerSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
 
   // Installed layouts (the container) ship the table beside the binary:
@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::string cred_error;
-  auto creds = aeropilot::common::MakeServerCredentials(security, address, &cred_error);
+  auto creds = aeropilot::rpc::MakeServerCredentials(security, address, &cred_error);
   if (!creds) {
     spdlog::error("{}", cred_error);
     return 2;
@@ -90,7 +90,7 @@ int main(int argc, char** argv) {
   builder.SetMaxSendMessageSize(max_message_mb * 1024 * 1024);
   builder.RegisterService(&service);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
-  interceptors.push_back(aeropilot::common::MakeParseStatusInterceptorFactory());
+  interceptors.push_back(aeropilot::rpc::MakeParseStatusInterceptorFactory());
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
   // "listening on HOST:PORT" with the bound port (scripts and tests parse it).
   const std::string host = address.substr(0, address.rfind(':'));
   spdlog::info("aeropilot-eval-server listening on {}:{}, {}, baseline {}", host, port,
-               aeropilot::common::DescribeServerSecurity(security), baseline_table);
+               aeropilot::rpc::DescribeServerSecurity(security), baseline_table);
 
   std::thread waiter([&] {
     int sig = 0;

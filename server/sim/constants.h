@@ -2,6 +2,8 @@
 // stepping and flight envelope (paper Table "Flight envelop"); SPEC defaults.
 #pragma once
 
+#include <limits>
+
 namespace aeropilot::sim {
 
 inline constexpr double kPi = 3.14159265358979323846;
@@ -25,6 +27,9 @@ inline constexpr double kControlDt = 0.01;   // s, action held over one step
 inline constexpr int kDefaultSubsteps = 5;   // RK4 substeps per control step
 inline constexpr int kEpisodeSteps = 200;    // truncation length (2 s)
 inline constexpr double kDefaultCommand = 100.0;  // m/s^2 step command
+// Reward per remaining step of a diverged episode (SPEC).
+inline constexpr double kDefaultDivergedStepReward = -10.0;
+inline constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 // Envelope of the initial conditions (uniform draws).
 inline constexpr double kAlpha0MaxDeg = 20.0;

@@ -56,12 +56,22 @@ StepOutcome Episode::Step(std::span<const double> action) {
 
   StepOutcome out;
   az_ = NormalAcceleration(model_, x_);
-  if (!AllFinite(x_) || !std::isfinite(az_)) {
+  const double remaining = config_.max_steps - step_;
+  const double reward = AllFinite(x_) && std::isfinite(az_)
+                            ? TrackingReward(weights_, az_, AzTarget(), x_[kDeltaDot])
+                            : kInfinity;
+  if (!std::isfinite(reward)) {
+    // No reward can be computed: the step itself is charged as diverged too.
     out.terminated = true;
-    out.reward = kDivergedReward * (config_.max_steps - step_ + 1);
+    out.reward = config_.diverged_step_reward * (remaining + 1);
   } else {
-    out.reward = TrackingReward(weights_, az_, AzTarget(), x_[kDeltaDot]);
-    out.truncated = step_ >= config_.max_steps;
+    out.reward = std::max(reward, config_.reward_floor);
+    if (std::abs(x_[kAlpha]) > config_.alpha_limit_rad) {
+      out.terminated = true;
+      out.reward += config_.diverged_step_reward * remaining;
+    } else {
+      out.truncated = step_ >= config_.max_steps;
+    }
   }
   done_ = out.terminated || out.truncated;
   return out;

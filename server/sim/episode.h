@@ -23,7 +23,7 @@ struct EpisodeSnapshot {
 
 struct StepOutcome {
   double reward = 0.0;
-  bool terminated = false;  // non-finite state
+  bool terminated = false;  // diverged: non-finite state or |alpha| past the limit
   bool truncated = false;   // max_steps reached
 };
 
@@ -37,9 +37,13 @@ class Episode {
 
   // Advances one control step with `action` held constant (length and
   // finiteness checked by the caller with ValidateAction; entries are clipped
-  // to the action space here). Requires !done(). The reward is evaluated at
-  // the end of the step. A non-finite state terminates the episode with the
-  // reward `kDivergedReward` for every remaining step.
+  // to the action space here). Requires !done(). The reward (Eq. 24) is
+  // evaluated at the end of the step and floored at config.reward_floor. The
+  // episode terminates as diverged when the state stops being finite (reward
+  // config.diverged_step_reward for this and every remaining step) or when
+  // |alpha| exceeds config.alpha_limit_rad (the step's reward plus
+  // diverged_step_reward per remaining step); it is truncated otherwise once
+  // max_steps steps are flown.
   StepOutcome Step(std::span<const double> action);
 
   // The observation of the current state; `out` holds kMaxObservationSize.
@@ -53,9 +57,6 @@ class Episode {
   const EpisodeConfig& config() const { return config_; }
   const PlantState& state() const { return x_; }
   const AirframeModel& model() const { return model_; }
-
-  // Reward per remaining step charged when the state stops being finite.
-  static constexpr double kDivergedReward = -10.0;
 
  private:
   double AzTarget() const;

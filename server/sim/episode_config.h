@@ -22,6 +22,13 @@ struct EpisodeConfig {
   int substeps = kDefaultSubsteps;
   AeroScale aero_scale = kUnitAeroScale;
   int max_steps = kEpisodeSteps;
+  // How an episode ends early (Episode::Step): |alpha| beyond the limit
+  // (+inf: no limit) or a non-finite state terminates it, every reward is at
+  // least `reward_floor` (-inf: no floor), and a terminated episode is
+  // charged `diverged_step_reward` for every remaining step.
+  double alpha_limit_rad = kInfinity;
+  double reward_floor = -kInfinity;
+  double diverged_step_reward = kDefaultDivergedStepReward;
 };
 
 }  // namespace aeropilot::sim

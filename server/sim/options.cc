@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "server/sim/constants.h"
-#include "server/sim/random.h"
+#include "util/splitmix64.h"
 
 namespace aeropilot::sim {
 namespace {
@@ -31,6 +31,15 @@ constexpr OptionDef kDefs[] = {
     {"aero_scale", "-", "9 factors on a_a a_n b_n c_n d_n a_m b_m c_m d_m (each bound)", 1.0,
      kAeroScaleMin, kAeroScaleMax},
     {"max_steps", "steps", "truncation length", kEpisodeSteps, 1, 100000},
+    {"alpha_limit_deg", "deg",
+     "|alpha| beyond this terminates the episode as diverged; unset: no limit (SPEC: only a "
+     "non-finite state ends an episode early)",
+     kInfinity, 1.0, 180.0},
+    {"reward_floor", "-", "each step's reward is at least this; unset: no floor", -kInfinity,
+     -1e6, 0.0},
+    {"diverged_step_reward", "-",
+     "reward of a diverged episode for every step it did not fly (and for a non-finite step)",
+     kDefaultDivergedStepReward, -1e6, 0.0},
 };
 
 std::string OutOfRange(const OptionDef& d, double v, const std::string& suffix = "") {
@@ -74,7 +83,10 @@ const OptionDef* FindOptionDef(const std::string& name) {
 std::string ValidateEpisodeRequest(const EpisodeRequest& r) {
   for (auto err : {CheckDouble("alpha0_deg", r.alpha0_deg), CheckDouble("mach0", r.mach0),
                    CheckDouble("h0_m", r.h0_m), CheckDouble("command_mps2", r.command_mps2),
-                   CheckInt("substeps", r.substeps), CheckInt("max_steps", r.max_steps)}) {
+                   CheckInt("substeps", r.substeps), CheckInt("max_steps", r.max_steps),
+                   CheckDouble("alpha_limit_deg", r.alpha_limit_deg),
+                   CheckDouble("reward_floor", r.reward_floor),
+                   CheckDouble("diverged_step_reward", r.diverged_step_reward)}) {
     if (!err.empty()) return err;
   }
   if (r.aero_scale) {
@@ -96,7 +108,7 @@ EpisodeConfig ResolveEpisodeConfig(const EpisodeRequest& r, uint64_t fresh_seed)
   c.seed = r.seed.value_or(fresh_seed);
   // All three are drawn whatever is set, so fixing one leaves the others'
   // draws unchanged for a given seed.
-  SplitMix64 rng(c.seed);
+  util::SplitMix64 rng(c.seed);
   const double alpha_deg = rng.Uniform(-kAlpha0MaxDeg, kAlpha0MaxDeg);
   const double mach = rng.Uniform(kMach0Min, kMach0Max);
   const double h = rng.Uniform(kH0Min, kH0Max);
@@ -109,6 +121,11 @@ EpisodeConfig ResolveEpisodeConfig(const EpisodeRequest& r, uint64_t fresh_seed)
   c.substeps = static_cast<int>(r.substeps.value_or(kDefaultSubsteps));
   c.aero_scale = r.aero_scale.value_or(kUnitAeroScale);
   c.max_steps = static_cast<int>(r.max_steps.value_or(kEpisodeSteps));
+  // Degrees to radians as the trainer always did (deg * pi / 180), so a limit
+  // set in degrees compares exactly as before.
+  c.alpha_limit_rad = r.alpha_limit_deg ? *r.alpha_limit_deg * kPi / 180.0 : kInfinity;
+  c.reward_floor = r.reward_floor.value_or(-kInfinity);
+  c.diverged_step_reward = r.diverged_step_reward.value_or(kDefaultDivergedStepReward);
   return c;
 }
 

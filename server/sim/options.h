@@ -36,6 +36,7 @@ struct EpisodeRequest {
   std::optional<int64_t> substeps;
   std::optional<AeroScale> aero_scale;
   std::optional<int64_t> max_steps;
+  std::optional<double> alpha_limit_deg, reward_floor, diverged_step_reward;
 };
 
 // Checks every set field against its definition. Returns an empty string if

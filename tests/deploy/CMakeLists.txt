@@ -5,7 +5,7 @@
 add_executable(deploy_probes_test probes_test.cc
                ${PROJECT_SOURCE_DIR}/tests/hardening/test_certificates.cc)
 target_link_libraries(deploy_probes_test PRIVATE
-  aeropilot_deploy_probes aeropilot_env aeropilot_eval_service aeropilot_server_common
+  aeropilot_deploy_probes aeropilot_env aeropilot_eval_service aeropilot_rpc
   nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 add_dependencies(deploy_probes_test aeropilot-health-probe aeropilot-env-stats aeropilot-evaluate)
 target_compile_definitions(deploy_probes_test PRIVATE

@@ -25,7 +25,7 @@
 
 #include "deploy/probes/health_check.h"
 #include "deploy/probes/resolve_addresses.h"
-#include "server/common/server_security.h"
+#include "rpc/server_security.h"
 #include "server/env/env_server.h"
 #include "server/eval/eval_service.h"
 #include "server/eval/gain_policy.h"
@@ -179,13 +179,13 @@ class ProbeBinariesTest : public ::testing::Test {
     wrong_token_file_ = new std::string(certs_->dir + "/wrong-token");
     std::ofstream(*wrong_token_file_) << kWrongToken << "\n";
 
-    aeropilot::common::ServerSecurityOptions tls_token;
+    aeropilot::rpc::ServerSecurityOptions tls_token;
     tls_token.tls_cert_file = certs_->server_pem;
     tls_token.tls_key_file = certs_->server_key;
     tls_token.auth_token = kToken;
     env_ = StartEnv(tls_token).release();
     plain_env_ = StartEnv({}).release();
-    aeropilot::common::ServerSecurityOptions mtls = tls_token;
+    aeropilot::rpc::ServerSecurityOptions mtls = tls_token;
     mtls.tls_client_ca_file = certs_->ca_pem;
     mtls_env_ = StartEnv(mtls).release();
 
@@ -194,7 +194,7 @@ class ProbeBinariesTest : public ::testing::Test {
     options.baseline = aeropilot::eval::LoadBaselinePolicy(
         std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv");
     eval_service_ = new aeropilot::eval::EvalServiceImpl(options);
-    auto credentials = aeropilot::common::MakeServerCredentials(tls_token, "127.0.0.1:0", &error);
+    auto credentials = aeropilot::rpc::MakeServerCredentials(tls_token, "127.0.0.1:0", &error);
     ASSERT_NE(credentials, nullptr) << error;
     grpc::ServerBuilder builder;
     int port = 0;
@@ -225,7 +225,7 @@ class ProbeBinariesTest : public ::testing::Test {
   }
 
   static std::unique_ptr<aeropilot::env::EnvServer> StartEnv(
-      const aeropilot::common::ServerSecurityOptions& security,
+      const aeropilot::rpc::ServerSecurityOptions& security,
       const std::string& address = "127.0.0.1:0") {
     aeropilot::env::EnvServerConfig config;
     config.address = address;

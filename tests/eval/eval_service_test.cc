@@ -10,7 +10,7 @@
 #include "aeropilot/v1/eval.grpc.pb.h"
 #include "server/eval/eval_service.h"
 #include "server/eval/gain_policy.h"
-#include "trainer/nn/policy.h"
+#include "nn/policy.h"
 
 namespace aeropilot::eval {
 namespace {

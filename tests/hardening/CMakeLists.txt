@@ -1,16 +1,16 @@
 aeropilot_test(access_control_test
   SOURCES access_control_test.cc test_certificates.cc
-  LIBS aeropilot_server_common aeropilot_health_proto aeropilot_proto)
+  LIBS aeropilot_rpc aeropilot_health_proto aeropilot_proto)
 aeropilot_test(security_options_test
   SOURCES security_options_test.cc
-  LIBS aeropilot_server_common)
+  LIBS aeropilot_rpc)
 if(TARGET aeropilot_env)
   aeropilot_test(env_server_access_test
     SOURCES env_server_access_test.cc test_certificates.cc
-    LIBS aeropilot_env aeropilot_server_common aeropilot_health_proto)
+    LIBS aeropilot_env aeropilot_rpc aeropilot_health_proto)
 endif()
 if(TARGET aeropilot_env AND TARGET aeropilot_trainer)
   aeropilot_test(trainer_access_test
     SOURCES trainer_access_test.cc test_certificates.cc
-    LIBS aeropilot_trainer aeropilot_env aeropilot_server_common)
+    LIBS aeropilot_trainer aeropilot_env aeropilot_rpc)
 endif()

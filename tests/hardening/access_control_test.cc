@@ -11,11 +11,11 @@
 
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
-#include "server/common/client_security.h"
-#include "server/common/server_security.h"
+#include "rpc/client_security.h"
+#include "rpc/server_security.h"
 #include "tests/hardening/secure_server_fixture.h"
 
-namespace aeropilot::common {
+namespace aeropilot::rpc {
 namespace {
 
 using grpc::health::v1::Health;
@@ -219,4 +219,4 @@ TEST_F(AccessControlTest, TokenWithoutTlsIsRefusedOffLoopback) {
 }
 
 }  // namespace
-}  // namespace aeropilot::common
+}  // namespace aeropilot::rpc

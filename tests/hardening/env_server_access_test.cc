@@ -12,7 +12,7 @@
 
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
-#include "server/common/client_security.h"
+#include "rpc/client_security.h"
 #include "server/env/env_server.h"
 #include "tests/hardening/secure_server_fixture.h"
 
@@ -24,7 +24,7 @@ constexpr const char* kToken = "env-server-token-0123456789abcdef";
 class EnvServerAccessTest : public testing::CertificateTest {
  protected:
 
-  void Start(const common::ServerSecurityOptions& security) {
+  void Start(const rpc::ServerSecurityOptions& security) {
     EnvServerConfig config;
     config.address = "127.0.0.1:0";
     config.threads = 1;
@@ -34,10 +34,10 @@ class EnvServerAccessTest : public testing::CertificateTest {
     ASSERT_TRUE(server_->Start(&error)) << error;
   }
 
-  std::unique_ptr<v1::EnvService::Stub> Stub(const common::ClientSecurityOptions& security) {
+  std::unique_ptr<v1::EnvService::Stub> Stub(const rpc::ClientSecurityOptions& security) {
     std::string error;
     auto channel =
-        common::CreateClientChannel(server_->address(), security, grpc::ChannelArguments(), &error);
+        rpc::CreateClientChannel(server_->address(), security, grpc::ChannelArguments(), &error);
     EXPECT_NE(channel, nullptr) << error;
     channels_.push_back(channel);
     return v1::EnvService::NewStub(channel);
@@ -47,7 +47,7 @@ class EnvServerAccessTest : public testing::CertificateTest {
     context->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
   }
 
-  grpc::Status GetSpec(const common::ClientSecurityOptions& security) {
+  grpc::Status GetSpec(const rpc::ClientSecurityOptions& security) {
     grpc::ClientContext context;
     SetDeadline(&context);
     v1::GetSpecRequest request;
@@ -59,14 +59,14 @@ class EnvServerAccessTest : public testing::CertificateTest {
   std::vector<std::shared_ptr<grpc::Channel>> channels_;
 };
 
-common::ClientSecurityOptions WithToken(const char* token) {
-  common::ClientSecurityOptions options;
+rpc::ClientSecurityOptions WithToken(const char* token) {
+  rpc::ClientSecurityOptions options;
   options.auth_token = token;
   return options;
 }
 
 TEST_F(EnvServerAccessTest, TokenGuardsUnaryRpcs) {
-  common::ServerSecurityOptions security;
+  rpc::ServerSecurityOptions security;
   security.auth_token = kToken;
   Start(security);
   EXPECT_EQ(GetSpec({}).error_code(), grpc::StatusCode::UNAUTHENTICATED);
@@ -86,11 +86,11 @@ TEST_F(EnvServerAccessTest, TokenGuardsUnaryRpcs) {
 }
 
 TEST_F(EnvServerAccessTest, TokenGuardsTheSessionStream) {
-  common::ServerSecurityOptions security;
+  rpc::ServerSecurityOptions security;
   security.auth_token = kToken;
   Start(security);
   for (const bool with_token : {false, true}) {
-    auto stub = Stub(with_token ? WithToken(kToken) : common::ClientSecurityOptions{});
+    auto stub = Stub(with_token ? WithToken(kToken) : rpc::ClientSecurityOptions{});
     grpc::ClientContext context;
     SetDeadline(&context);
     auto stream = stub->Session(&context);
@@ -114,7 +114,7 @@ TEST_F(EnvServerAccessTest, TokenGuardsTheSessionStream) {
 }
 
 TEST_F(EnvServerAccessTest, HealthAnswersProbesWithoutToken) {
-  common::ServerSecurityOptions security;
+  rpc::ServerSecurityOptions security;
   security.auth_token = kToken;
   Start(security);
   auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
@@ -128,13 +128,13 @@ TEST_F(EnvServerAccessTest, HealthAnswersProbesWithoutToken) {
 }
 
 TEST_F(EnvServerAccessTest, MutualTlsServer) {
-  common::ServerSecurityOptions security = TlsServer();
+  rpc::ServerSecurityOptions security = TlsServer();
   security.tls_client_ca_file = certs_->ca_pem;
   Start(security);
   EXPECT_EQ(GetSpec({}).error_code(), grpc::StatusCode::UNAVAILABLE);
-  common::ClientSecurityOptions no_cert = TlsClient();
+  rpc::ClientSecurityOptions no_cert = TlsClient();
   EXPECT_EQ(GetSpec(no_cert).error_code(), grpc::StatusCode::UNAVAILABLE);
-  common::ClientSecurityOptions member = no_cert;
+  rpc::ClientSecurityOptions member = no_cert;
   member.tls_cert_file = certs_->client_pem;
   member.tls_key_file = certs_->client_key;
   EXPECT_TRUE(GetSpec(member).ok());

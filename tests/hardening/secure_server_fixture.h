@@ -8,8 +8,8 @@
 
 #include <gtest/gtest.h>
 
-#include "server/common/client_security.h"
-#include "server/common/server_security.h"
+#include "rpc/client_security.h"
+#include "rpc/server_security.h"
 #include "tests/hardening/test_certificates.h"
 
 namespace aeropilot::testing {
@@ -28,15 +28,15 @@ class CertificateTest : public ::testing::Test {
   }
 
   // TLS with the test server certificate (localhost / 127.0.0.1), no token.
-  static common::ServerSecurityOptions TlsServer() {
-    common::ServerSecurityOptions options;
+  static rpc::ServerSecurityOptions TlsServer() {
+    rpc::ServerSecurityOptions options;
     options.tls_cert_file = certs_->server_pem;
     options.tls_key_file = certs_->server_key;
     return options;
   }
   // A TLS client trusting the test CA, no client certificate, no token.
-  static common::ClientSecurityOptions TlsClient() {
-    common::ClientSecurityOptions options;
+  static rpc::ClientSecurityOptions TlsClient() {
+    rpc::ClientSecurityOptions options;
     options.tls_ca_file = certs_->ca_pem;
     return options;
   }

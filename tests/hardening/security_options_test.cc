@@ -10,12 +10,12 @@
 #include <CLI/CLI.hpp>
 #include <gtest/gtest.h>
 
-#include "server/common/bearer_token.h"
-#include "server/common/client_security.h"
-#include "server/common/security_flags.h"
-#include "server/common/server_security.h"
+#include "rpc/bearer_token.h"
+#include "rpc/client_security.h"
+#include "rpc/security_flags.h"
+#include "rpc/server_security.h"
 
-namespace aeropilot::common {
+namespace aeropilot::rpc {
 namespace {
 
 class TempFile {
@@ -201,4 +201,4 @@ TEST(SecurityFlags, ClientFlagsTakeAPrefix) {
 }
 
 }  // namespace
-}  // namespace aeropilot::common
+}  // namespace aeropilot::rpc

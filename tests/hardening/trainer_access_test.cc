@@ -30,7 +30,7 @@ class TrainerAccessTest : public testing::CertificateTest {
   }
 
   // One Reset over a fresh session; false with the session's error.
-  bool ResetOne(const common::ClientSecurityOptions& security, std::string* error) {
+  bool ResetOne(const rpc::ClientSecurityOptions& security, std::string* error) {
     EnvSession session(server_->address(), security);
     if (!session.Open(std::chrono::seconds(3))) {
       *error = session.last_error();
@@ -48,14 +48,14 @@ class TrainerAccessTest : public testing::CertificateTest {
 };
 
 TEST_F(TrainerAccessTest, TlsAndTokenReachTheServer) {
-  common::ClientSecurityOptions security = TlsClient();
+  rpc::ClientSecurityOptions security = TlsClient();
   security.auth_token = kToken;
   std::string error;
   EXPECT_TRUE(ResetOne(security, &error)) << error;
 }
 
 TEST_F(TrainerAccessTest, MissingTokenFailsWithUnauthenticated) {
-  common::ClientSecurityOptions security = TlsClient();
+  rpc::ClientSecurityOptions security = TlsClient();
   std::string error;
   EXPECT_FALSE(ResetOne(security, &error));
   EXPECT_NE(error.find("authorization"), std::string::npos) << "[" << error << "]";
@@ -63,7 +63,7 @@ TEST_F(TrainerAccessTest, MissingTokenFailsWithUnauthenticated) {
 }
 
 TEST_F(TrainerAccessTest, PlaintextTrainerCannotConnectToTlsServer) {
-  common::ClientSecurityOptions security;
+  rpc::ClientSecurityOptions security;
   security.auth_token = kToken;
   std::string error;
   EXPECT_FALSE(ResetOne(security, &error));
@@ -71,7 +71,7 @@ TEST_F(TrainerAccessTest, PlaintextTrainerCannotConnectToTlsServer) {
 }
 
 TEST_F(TrainerAccessTest, BadSettingsAreReportedByOpen) {
-  common::ClientSecurityOptions security;
+  rpc::ClientSecurityOptions security;
   security.tls_ca_file = "/nonexistent/ca.pem";
   EnvSession session(server_->address(), security);
   EXPECT_FALSE(session.Open(std::chrono::seconds(1)));

@@ -21,7 +21,7 @@ import aeropilot  # noqa: E402  (needs the path above)
 BIN_DIR = pathlib.Path(os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
 SERVER = BIN_DIR / "aeropilot-env-server"
 REFERENCE_DIR = pathlib.Path(os.environ.get("AEROPILOT_REFERENCE_DIR",
-                                            REPO.parent / "shared" / "reference"))
+                                            REPO / "tests" / "data" / "reference"))
 _LISTENING = re.compile(r"listening on (\S+):(\d+)")
 _START_TIMEOUT_S = 20.0
 
@@ -89,8 +89,7 @@ def target(server):
 @pytest.fixture(scope="session")
 def reference_cases():
     path = REFERENCE_DIR / "cases.json"
-    if not path.exists():
-        pytest.skip(f"{path} missing (set AEROPILOT_REFERENCE_DIR)")
+    assert path.exists(), f"{path} missing: the reference set is committed under tests/data/reference"
     with open(path) as f:
         return {case["id"]: case for case in json.load(f)["cases"]}
 

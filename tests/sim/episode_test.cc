@@ -86,7 +86,54 @@ TEST(EpisodeTest, NonFiniteStateTerminatesWithFiniteReward) {
   ASSERT_TRUE(o.terminated) << "state stayed finite for " << k << " steps";
   EXPECT_FALSE(o.truncated);
   EXPECT_LT(k, 200);
-  EXPECT_DOUBLE_EQ(o.reward, Episode::kDivergedReward * (200 - k + 1));
+  EXPECT_DOUBLE_EQ(o.reward, kDefaultDivergedStepReward * (200 - k + 1));
+}
+
+// The divergence rule of the options: the alpha limit ends the episode with
+// the step's own (floored) reward plus the per-remaining-step charge; the
+// floor bounds every step's reward; without the options (SPEC) the same gains
+// fly on until the state stops being finite.
+TEST(EpisodeTest, AlphaLimitTerminatesWithThePenaltyPerRemainingStep) {
+  EpisodeConfig c = Config(1);
+  c.alpha0_rad = 0;
+  c.mach0 = 3;
+  c.h0_m = 10000;
+  const double bad[4] = {3, 0.05, 100, 2};
+  Episode spec;
+  spec.Reset(c);
+  int spec_steps = 0;
+  double max_alpha = 0;
+  while (!spec.done()) {
+    spec.Step(bad);
+    ++spec_steps;
+    if (std::isfinite(spec.state()[kAlpha])) max_alpha = std::max(max_alpha, std::abs(spec.state()[kAlpha]));
+  }
+  ASSERT_GT(max_alpha, 10 * kDegToRad);
+
+  c.alpha_limit_rad = 10 * kDegToRad;
+  c.reward_floor = -3.0;
+  c.diverged_step_reward = -7.0;
+  Episode ep;
+  ep.Reset(c);
+  StepOutcome o;
+  int k = 0;
+  while (!ep.done()) {
+    o = ep.Step(bad);
+    ++k;
+    if (!o.terminated) {
+      EXPECT_GE(o.reward, -3.0) << "step " << k;
+      EXPECT_LE(std::abs(ep.state()[kAlpha]), 10 * kDegToRad);
+    }
+  }
+  ASSERT_TRUE(o.terminated);
+  EXPECT_FALSE(o.truncated);
+  EXPECT_LT(k, spec_steps);
+  EXPECT_GT(std::abs(ep.state()[kAlpha]), 10 * kDegToRad);
+  EXPECT_TRUE(std::isfinite(ep.state()[kAlpha]));
+  // The step's own reward lies in [floor, 0]; the rest is the charge.
+  const double charge = -7.0 * (200 - k);
+  EXPECT_LE(o.reward, charge);
+  EXPECT_GE(o.reward, charge - 3.0);
 }
 
 TEST(EpisodeTest, ActionsAreClippedToTheActionSpace) {

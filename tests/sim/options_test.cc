@@ -12,7 +12,8 @@ namespace {
 
 TEST(OptionsTest, EveryOptionHasADefinitionWithOrderedBounds) {
   for (const char* name : {"seed", "alpha0_deg", "mach0", "h0_m", "command_mps2", "reward",
-                           "action_mode", "substeps", "aero_scale", "max_steps"}) {
+                           "action_mode", "substeps", "aero_scale", "max_steps",
+                           "alpha_limit_deg", "reward_floor", "diverged_step_reward"}) {
     const OptionDef* d = FindOptionDef(name);
     ASSERT_NE(d, nullptr) << name;
     EXPECT_LE(d->min, d->max) << name;
@@ -31,6 +32,15 @@ TEST(OptionsTest, RejectsOutOfRangeAndNonFiniteNamingTheField) {
   r = {};
   r.alpha0_deg = 25.0;
   EXPECT_EQ(ValidateEpisodeRequest(r).rfind("alpha0_deg:", 0), 0u);
+  r = {};
+  r.alpha_limit_deg = 0.0;
+  EXPECT_EQ(ValidateEpisodeRequest(r).rfind("alpha_limit_deg:", 0), 0u);
+  r = {};
+  r.reward_floor = 1.0;
+  EXPECT_EQ(ValidateEpisodeRequest(r).rfind("reward_floor:", 0), 0u);
+  r = {};
+  r.diverged_step_reward = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(ValidateEpisodeRequest(r).rfind("diverged_step_reward: must be finite", 0), 0u);
   r = {};
   r.h0_m = 20000.0;
   EXPECT_EQ(ValidateEpisodeRequest(r).rfind("h0_m:", 0), 0u);

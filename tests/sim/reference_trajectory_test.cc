@@ -1,4 +1,4 @@
-// Reproduces every trajectory in shared/reference/ (independent numpy
+// Reproduces every trajectory in tests/data/reference/ (independent numpy
 // implementation) within the tolerances cases.json states.
 #include <gtest/gtest.h>
 

@@ -1,6 +1,3 @@
-aeropilot_test(trainer_mlp_gradient_test SOURCES mlp_gradient_test.cc LIBS aeropilot_nn)
-aeropilot_test(trainer_adam_test SOURCES adam_test.cc LIBS aeropilot_nn)
-aeropilot_test(trainer_checkpoint_test SOURCES checkpoint_test.cc LIBS aeropilot_nn)
 aeropilot_test(trainer_ou_noise_test SOURCES ou_noise_test.cc LIBS aeropilot_ddpg)
 aeropilot_test(trainer_replay_buffer_test SOURCES replay_buffer_test.cc LIBS aeropilot_ddpg)
 aeropilot_test(trainer_agent_test SOURCES agent_test.cc LIBS aeropilot_ddpg)

@@ -21,8 +21,8 @@
 
 #include "tests/trainer/env_server_process.h"
 #include "trainer/ddpg/config.h"
-#include "trainer/nn/policy.h"
-#include "trainer/nn/tensor_archive.h"
+#include "nn/policy.h"
+#include "nn/tensor_archive.h"
 
 namespace aeropilot::trainer {
 namespace {

@@ -13,7 +13,7 @@
 
 #include "tests/trainer/env_server_process.h"
 #include "trainer/ddpg/config.h"
-#include "trainer/nn/policy.h"
+#include "nn/policy.h"
 #include "trainer/trainer.h"
 
 namespace aeropilot::trainer {

@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "trainer/ddpg/replay_buffer.h"
-#include "trainer/nn/adam.h"
-#include "trainer/nn/mlp.h"
-#include "trainer/nn/tensor_archive.h"
+#include "nn/adam.h"
+#include "nn/mlp.h"
+#include "nn/tensor_archive.h"
 
 namespace aeropilot::ddpg {
 

@@ -13,8 +13,8 @@
 
 #include "trainer/ddpg/agent.h"
 #include "trainer/ddpg/ou_noise.h"
-#include "trainer/nn/action_map.h"
-#include "trainer/nn/observation_normaliser.h"
+#include "nn/action_map.h"
+#include "nn/observation_normaliser.h"
 
 namespace aeropilot::ddpg {
 

@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <random>
 
-#include "trainer/nn/mlp.h"
-#include "trainer/nn/tensor_archive.h"
+#include "nn/mlp.h"
+#include "nn/tensor_archive.h"
 
 namespace aeropilot::ddpg {
 

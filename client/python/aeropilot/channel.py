@@ -1,7 +1,7 @@
 """The gRPC channel to an aeropilot server: plaintext or TLS (optionally mTLS),
 with an optional bearer token on every call. Same settings and rules as the
 C++ clients' --tls, --tls-ca, --tls-cert, --tls-key, --tls-server-name,
---auth-token and --auth-token-file flags (server/common/client_security.h)."""
+--auth-token and --auth-token-file flags (rpc/client_security.h)."""
 import collections
 import dataclasses
 import typing
@@ -15,7 +15,7 @@ _CHANNEL_OPTIONS = [
     ("grpc.max_receive_message_length", -1),
     ("grpc.max_send_message_length", -1),
 ]
-_TOKEN_MIN, _TOKEN_MAX = 16, 4096  # server/common/bearer_token.h
+_TOKEN_MIN, _TOKEN_MAX = 16, 4096  # rpc/bearer_token.h
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,52 @@
+// How a server is reached safely: TLS from a certificate and key, optional
+// mTLS (client certificates required and verified against a CA), and an
+// optional bearer token checked on every call except the health probes.
+//
+//   none set                 plaintext (keep it on loopback: the default)
+//   --tls-cert + --tls-key   TLS
+//   + --tls-client-ca        mTLS: clients without a certificate signed by
+//                            that CA fail the handshake
+//   --auth-token[-file]      every RPC but grpc.health.v1 needs
+//                            "authorization: Bearer <token>", else
+//                            UNAUTHENTICATED. Without TLS the token would be
+//                            readable on the wire, so it is then only allowed
+//                            on a loopback address and only loopback peers
+//                            are accepted (gRPC local credentials).
+#pragma once
+
+#include <memory>
+#include <set>
+#include <string>
+
+#include <grpcpp/security/server_credentials.h>
+
+#include "rpc/bearer_token_processor.h"
+
+namespace aeropilot::rpc {
+
+struct ServerSecurityOptions {
+  std::string tls_cert_file;       // PEM certificate chain of the server
+  std::string tls_key_file;        // PEM private key of that certificate
+  std::string tls_client_ca_file;  // PEM CA bundle; set: client certificates required
+  std::string auth_token;          // shared secret given inline (visible in `ps`)
+  std::string auth_token_file;     // ... or read from a file (first line, trimmed)
+  // Methods callable without the token.
+  std::set<std::string> open_methods = HealthMethods();
+
+  bool tls() const { return !tls_cert_file.empty(); }
+};
+
+// Credentials for ServerBuilder::AddListeningPort at `address` ("HOST:PORT"
+// or "unix:PATH"). Reads and checks every file and the token; on a bad
+// setting returns nullptr with `error` naming the flag ("--tls-key: ...").
+std::shared_ptr<grpc::ServerCredentials> MakeServerCredentials(
+    const ServerSecurityOptions& options, const std::string& address, std::string* error);
+
+// One line for the start-up log, e.g. "TLS with client certificates, bearer
+// token"; never includes the secret.
+std::string DescribeServerSecurity(const ServerSecurityOptions& options);
+
+// True for "127.x.x.x", "localhost", "[::1]" / "::1" hosts and "unix:" paths.
+bool IsLoopbackAddress(const std::string& address);
+
+}  // namespace aeropilot::rpc
