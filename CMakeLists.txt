@@ -34,6 +34,9 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 find_package(Threads REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
+# absl::Status / absl::StatusOr: the one error convention across library
+# boundaries (Debian ships abseil with gRPC).
+find_package(absl CONFIG REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
