@@ -9,9 +9,13 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-# Images shipped to other machines must not assume the builder's CPU: the
-# Dockerfile sets AEROPILOT_MARCH=x86-64-v2; local builds default to native.
-set(AEROPILOT_MARCH "native" CACHE STRING "Value for -march (empty: compiler default)")
+# Numerics independent of the build host: every build, local or image, uses
+# one fixed x86-64 psABI level (x86-64-v3: AVX2 + FMA, Haswell / Zen 1 and
+# later), so the same seed gives the same policy on any CPU of that level;
+# "native" would let the compiler and Eigen pick other vector code (AVX-512)
+# per host. Binaries refuse to start on a CPU below the level
+# (util/cpu_level_check.cc). docs/benchmarks.md measures what it costs.
+set(AEROPILOT_MARCH "x86-64-v3" CACHE STRING "Value for -march (empty: compiler default)")
 option(AEROPILOT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(AEROPILOT_BUILD_BENCH "Build the benchmarks" ON)
 option(AEROPILOT_SANITIZE "Build with ASan and UBSan" OFF)
@@ -21,6 +25,10 @@ option(AEROPILOT_BUILD_FUZZ "Build the libFuzzer targets" OFF)
 if(AEROPILOT_MARCH)
   add_compile_options(-march=${AEROPILOT_MARCH})
 endif()
+# Floating-point contraction chosen explicitly, not left to the compiler's
+# default: no a*b+c is fused behind the code's back (Eigen's own kernels use
+# FMA explicitly where the level has it). No -ffast-math anywhere.
+add_compile_options(-ffp-contract=off)
 add_compile_options(-Wall -Wextra)
 # Eigen with AVX-512 trips GCC 12 false positives.
 add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
@@ -30,6 +38,14 @@ if(AEROPILOT_SANITIZE)
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# Every binary checks at start that the CPU has the level it was built for.
+# The check itself is compiled for the baseline level (the last -march wins).
+add_library(aeropilot_cpu_level_check OBJECT util/cpu_level_check.cc)
+target_compile_definitions(aeropilot_cpu_level_check PRIVATE
+  AEROPILOT_MARCH_LEVEL="${AEROPILOT_MARCH}")
+target_compile_options(aeropilot_cpu_level_check PRIVATE -march=x86-64)
+link_libraries(aeropilot_cpu_level_check)
 
 find_package(Threads REQUIRED)
 find_package(Protobuf REQUIRED)

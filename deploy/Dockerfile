@@ -23,8 +23,10 @@ RUN apt-get update -q \
       libgtest-dev libgmock-dev libbenchmark-dev \
  && rm -rf /var/lib/apt/lists/*
 
-# Images run on other machines: never -march=native here.
-ARG AEROPILOT_MARCH=x86-64-v2
+# Images run on other machines: never -march=native here. The project's one
+# numeric level (CMakeLists.txt): an image gives the same numbers as a local
+# build, and its binaries refuse to start on a CPU below the level.
+ARG AEROPILOT_MARCH=x86-64-v3
 ARG JOBS=2
 # The programs the image ships (CMake target = binary name).
 ARG AEROPILOT_PROGRAMS="aeropilot-env-server aeropilot-eval-server aeropilot-train aeropilot-policy-eval aeropilot-health-probe aeropilot-env-stats aeropilot-evaluate"
