@@ -22,7 +22,9 @@ targets=("$@")
 # Everything is built with coverage instrumentation and the sanitizers, so the
 # fuzzer sees (and checks) the library code, not just the harness.
 flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g"
-cmake -S . -B "$build_dir" \
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+cmake -S . -B "$build_dir" "${launcher[@]}" \
   -DCMAKE_CXX_COMPILER="${CLANGXX:-clang++}" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_CXX_FLAGS="$flags" -DAEROPILOT_MARCH= \
   -DAEROPILOT_BUILD_FUZZ=ON -DAEROPILOT_BUILD_TESTS=OFF -DAEROPILOT_BUILD_BENCH=OFF >/dev/null

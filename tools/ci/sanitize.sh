@@ -20,6 +20,7 @@ if [[ $# -gt 0 && "$1" != "--" ]]; then build_dir="$1"; shift; fi
 jobs="${JOBS:-$(nproc)}"
 
 compilers=()
+command -v ccache >/dev/null && compilers+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 [[ -n "${AEROPILOT_CC:-}" ]] && compilers+=("-DCMAKE_C_COMPILER=${AEROPILOT_CC}")
 [[ -n "${AEROPILOT_CXX:-}" ]] && compilers+=("-DCMAKE_CXX_COMPILER=${AEROPILOT_CXX}")
 
