@@ -2,7 +2,8 @@
 # Deployment test (CI): the real image, the real compose stack, a real
 # training spread over several env-server replicas.
 #
-#  0. Checks deploy/k8s/ offline (check_manifests.py).
+#  0. Checks deploy/k8s/ offline: the project's rules (check_manifests.py) and
+#     Kubernetes' own types (validate.sh: Go, k8s.io/api strict decoding).
 #  1. Docker: installs Debian's docker.io/docker-compose/debootstrap if missing
 #     (root only), starts dockerd if no engine answers.
 #  2. Base image: builds debian:bookworm-slim locally when it is missing
@@ -79,6 +80,7 @@ trap 'exit 130' INT TERM
 # ---- 0. Kubernetes manifests (offline: kubectl needs a cluster) ---------------
 STEP="k8s manifests"
 /usr/bin/python3 deploy/k8s/check_manifests.py deploy/k8s >&2 || fail "deploy/k8s is inconsistent"
+bash deploy/k8s/validate.sh >&2 || fail "deploy/k8s does not validate against Kubernetes' types"
 
 # ---- 1. Docker ---------------------------------------------------------------
 STEP="docker"

@@ -49,10 +49,10 @@ def image_programs(dockerfile):
 
 
 def pod_specs(docs):
-    """(file, owner name, pod template) of every Deployment and Job."""
+    """(file, owner document, pod template) of every Deployment and Job."""
     for name, doc in docs:
         if doc.get("kind") in ("Deployment", "Job"):
-            yield name, doc["metadata"]["name"], doc["spec"]["template"]
+            yield name, doc, doc["spec"]["template"]
 
 
 # The servers' own defaults (rpc/shutdown_flags.h) and Kubernetes'.
@@ -230,10 +230,10 @@ def check(directory, load_report=LOAD_REPORT):
     templates = list(pod_specs(docs))
     services = {doc["metadata"]["name"]: doc for _, doc in docs if doc.get("kind") == "Service"}
 
-    for name, owner, template in templates:
+    for name, owner_doc, template in templates:
+        owner = owner_doc["metadata"]["name"]
         labels = template.get("metadata", {}).get("labels", {})
         spec = template["spec"]
-        owner_doc = next(d for n, d in docs if n == name and d["metadata"]["name"] == owner)
         if owner_doc["kind"] == "Deployment":
             selector = owner_doc["spec"].get("selector", {}).get("matchLabels", {})
             if not selector or any(labels.get(k) != v for k, v in selector.items()):

@@ -24,3 +24,14 @@ add_test(NAME deploy.check_manifests
                  ${CMAKE_CURRENT_SOURCE_DIR}/check_manifests_test.py
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(deploy.check_manifests PROPERTIES TIMEOUT 120 LABELS deploy)
+
+# deploy/k8s against Kubernetes' own types (k8s.io/api strict decoding and
+# validation, kustomize's schema): the Go validator's tests, then the
+# validator on deploy/k8s. Without a go command the test fails and says so.
+# A first run on a clean machine downloads and compiles the pinned modules.
+find_program(AEROPILOT_GO go HINTS /usr/local/go/bin DOC "go command of deploy/k8s/validate")
+add_test(NAME deploy.k8s_validate COMMAND bash ${PROJECT_SOURCE_DIR}/deploy/k8s/validate.sh)
+if(AEROPILOT_GO)
+  set_tests_properties(deploy.k8s_validate PROPERTIES ENVIRONMENT "GO=${AEROPILOT_GO}")
+endif()
+set_tests_properties(deploy.k8s_validate PROPERTIES TIMEOUT 600 LABELS deploy)

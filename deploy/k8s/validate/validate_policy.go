@@ -17,7 +17,7 @@ import (
 func validatePodDisruptionBudgetSpec(spec *policyv1.PodDisruptionBudgetSpec, path *field.Path) field.ErrorList {
 	var errs field.ErrorList
 	if spec.MinAvailable != nil && spec.MaxUnavailable != nil {
-		errs = append(errs, field.Invalid(path, spec, "minAvailable and maxUnavailable cannot be both set"))
+		errs = append(errs, field.Invalid(path, field.OmitValueType{}, "minAvailable and maxUnavailable cannot be both set"))
 	}
 	errs = append(errs, validateIntOrPercent(spec.MinAvailable, path.Child("minAvailable"))...)
 	errs = append(errs, validateIntOrPercent(spec.MaxUnavailable, path.Child("maxUnavailable"))...)

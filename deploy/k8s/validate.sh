@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# deploy/k8s against Kubernetes' own types: the Go validator's tests (known-bad
+# manifests must be rejected with the right message), then the validator on
+# deploy/k8s. The first run on a machine downloads the pinned modules
+# (go.sum) from the Go module proxy into the module cache and compiles them;
+# later runs use the caches.
+#
+# Usage: deploy/k8s/validate.sh       GO=/path/to/go picks the go command.
+# Exit 0 valid, 1 otherwise; a missing go command is a failure, not a skip.
+set -euo pipefail
+cd "$(dirname "$0")/validate"
+
+GO=${GO:-$(command -v go || true)}
+if [[ -z $GO ]]; then
+  echo "deploy/k8s/validate.sh: no go command on PATH (Go 1.26 or newer is needed; GO=/path/to/go" \
+       "names one): the manifests are NOT validated" >&2
+  exit 1
+fi
+# Never rewrite go.mod/go.sum here, and build with this machine's Go.
+export GOFLAGS="${GOFLAGS:+$GOFLAGS }-mod=readonly" GOTOOLCHAIN=local
+
+"$GO" test -count=1 ./...
+"$GO" run . ..
