@@ -16,8 +16,10 @@ if [[ -z $GO ]]; then
        "names one): the manifests are NOT validated" >&2
   exit 1
 fi
-# Never rewrite go.mod/go.sum here, and build with this machine's Go.
-export GOFLAGS="${GOFLAGS:+$GOFLAGS }-mod=readonly" GOTOOLCHAIN=local
+# Never rewrite go.mod/go.sum here, and build with this machine's Go. No cgo
+# (nothing here needs it, and no C compiler is then needed); no vet of every
+# dependency on a cold cache (run `go vet ./...` when changing the code).
+export GOFLAGS="${GOFLAGS:+$GOFLAGS }-mod=readonly" GOTOOLCHAIN=local CGO_ENABLED=0
 
-"$GO" test -count=1 ./...
+"$GO" test -count=1 -vet=off ./...
 "$GO" run . ..

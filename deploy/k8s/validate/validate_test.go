@@ -105,7 +105,7 @@ func TestAKnownBadManifestIsRejectedWithFileDocumentAndField(t *testing.T) {
 				Field: "accessModes", Message: "duplicate key"}},
 		{"a request above its limit", "trainer-job.yaml", "limits: {memory: 1Gi}", "limits: {memory: 256Mi}",
 			Problem{File: "trainer-job.yaml", Document: 1, Kind: "Job", Name: "aeropilot-train",
-				Field: "spec.template.spec.containers[0].resources.requests[memory]",
+				Field:   "spec.template.spec.containers[0].resources.requests[memory]",
 				Message: "must be less than or equal to memory limit of 256Mi"}},
 		{"a mount of a volume the pod lacks", "trainer-job.yaml", "            - name: runs\n", "            - name: run\n",
 			Problem{File: "trainer-job.yaml", Document: 1, Kind: "Job", Name: "aeropilot-train",
