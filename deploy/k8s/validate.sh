@@ -10,7 +10,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/validate"
 
-GO=${GO:-$(command -v go || true)}
+# /usr/local/go is where the Go distribution installs (on PATH or not).
+GO=${GO:-$(command -v go || command -v /usr/local/go/bin/go || true)}
 if [[ -z $GO ]]; then
   echo "deploy/k8s/validate.sh: no go command on PATH (Go 1.26 or newer is needed; GO=/path/to/go" \
        "names one): the manifests are NOT validated" >&2
