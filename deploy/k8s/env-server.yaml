@@ -58,8 +58,8 @@ spec:
               containerPort: 50051
           # Kubernetes' own gRPC probe (grpc.health.v1; GA since 1.27). The
           # server reports "aeropilot.v1.EnvService" and "" (the whole
-          # server); both turn NOT_SERVING on SIGTERM, so the pod leaves the
-          # Service's DNS answers before --drain-s ends.
+          # server); readiness asks for the service, liveness for the server.
+          # Both turn NOT_SERVING on SIGTERM, --drain-s before the shutdown.
           readinessProbe:
             grpc: {port: 50051, service: aeropilot.v1.EnvService}
             periodSeconds: 5

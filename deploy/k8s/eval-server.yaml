@@ -52,8 +52,16 @@ spec:
             initialDelaySeconds: 5
             periodSeconds: 10
             failureThreshold: 3
+          # Memory, measured (VmHWM of the server, aeropilot-evaluate with a
+          # trained actor): 16,640 KiB idle, 18,324 KiB after a 200-start call,
+          # 26,480 KiB after a 20,000-start call: about 0.41 KiB per episode
+          # of a call. At --max-episodes (100,000 per call, the default):
+          #   16.3 MiB + 100,000 x 0.41 KiB = 56 MiB            -> request 128Mi
+          # (two such calls at once). The limit leaves room for concurrent
+          # calls that return recorded trajectories, whose replies may reach
+          # --max-message-mb (256 MiB) each.                      -> limit 2Gi
           resources:
-            requests: {cpu: "1", memory: 256Mi}
+            requests: {cpu: "1", memory: 128Mi}
             limits: {memory: 2Gi}
           securityContext:
             allowPrivilegeEscalation: false
