@@ -4,11 +4,13 @@ import (
 	"encoding/json"
 	"errors"
 	"fmt"
+	"reflect"
 	"regexp"
 	"strconv"
 	"strings"
 
 	"k8s.io/apimachinery/pkg/runtime"
+	"k8s.io/apimachinery/pkg/runtime/schema"
 	jsonserializer "k8s.io/apimachinery/pkg/runtime/serializer/json"
 	"sigs.k8s.io/yaml"
 )
@@ -27,11 +29,12 @@ type typeMeta struct {
 // fieldValidation=Strict): YAML duplicate keys, fields the type does not
 // have and values of the wrong type are errors.
 type decoder struct {
+	scheme     *runtime.Scheme
 	serializer *jsonserializer.Serializer
 }
 
 func newDecoder(scheme *runtime.Scheme) decoder {
-	return decoder{serializer: jsonserializer.NewSerializerWithOptions(
+	return decoder{scheme: scheme, serializer: jsonserializer.NewSerializerWithOptions(
 		jsonserializer.DefaultMetaFactory, scheme, scheme,
 		jsonserializer.SerializerOptions{Yaml: true, Strict: true})}
 }
@@ -39,7 +42,6 @@ func newDecoder(scheme *runtime.Scheme) decoder {
 var (
 	quotedField     = regexp.MustCompile(`(?:unknown|duplicate) field "([^"]+)"`)
 	yamlDuplicate   = regexp.MustCompile(`line (\d+): key "([^"]+)" already set in map`)
-	typeErrorField  = regexp.MustCompile(`Go struct field [A-Za-z0-9_]+\.(\S+) of type`)
 	notRegisteredRE = regexp.MustCompile(`no kind "([^"]*)" is registered for version "([^"]*)"`)
 )
 
@@ -91,15 +93,23 @@ func (d decoder) decode(doc document) (runtime.Object, typeMeta, []Problem) {
 		return nil, meta, problems
 	}
 	// A fatal decoding error: a value of the wrong type, a malformed quantity.
-	p := named(at("", strings.TrimPrefix(err.Error(), "json: ")))
-	var typeErr *json.UnmarshalTypeError
-	if errors.As(err, &typeErr) && typeErr.Field != "" {
-		p.Field = typeErr.Field
-		p.Message = fmt.Sprintf("cannot be %s (the type is %s)", typeErr.Value, typeErr.Type)
-	} else if m := typeErrorField.FindStringSubmatch(err.Error()); m != nil {
-		p.Field = m[1]
+	p := named(at("", decodeMessage(err)))
+	if typed, typeErr := d.scheme.New(schema.FromAPIVersionAndKind(meta.APIVersion, meta.Kind)); typeErr == nil {
+		if field, fieldErr, ok := locateDecodeError(asJSON, reflect.TypeOf(typed)); ok {
+			p.Field, p.Message = field, decodeMessage(fieldErr)
+		}
 	}
 	return nil, meta, []Problem{p}
+}
+
+// decodeMessage: what is wrong with a value, without encoding/json's Go
+// struct names.
+func decodeMessage(err error) string {
+	var typeErr *json.UnmarshalTypeError
+	if errors.As(err, &typeErr) {
+		return fmt.Sprintf("cannot be %s (the type is %s)", typeErr.Value, typeErr.Type)
+	}
+	return strings.TrimPrefix(err.Error(), "json: ")
 }
 
 // strictProblem turns one of the strict decoder's findings into a Problem
