@@ -47,6 +47,7 @@ enable_testing()
 
 add_subdirectory(proto)
 add_subdirectory(server/sim)
+add_subdirectory(server/protocol)
 add_subdirectory(nn)
 add_subdirectory(rpc)
 add_subdirectory(server/env)

@@ -388,8 +388,9 @@ int main(int argc, char** argv) {
     config.threads = threads;
     config.limits.max_episodes = 1 << 16;  // all cases hold ~21,000 episodes at once
     server = std::make_unique<env::EnvServer>(config);
-    std::string error;
-    if (!server->Start(&error)) Fail("server start", error);
+    if (const absl::Status started = server->Start(); !started.ok()) {
+      Fail("server start", std::string(started.message()));
+    }
     target = server->address();
   }
   grpc::ChannelArguments args;

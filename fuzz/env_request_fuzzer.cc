@@ -44,33 +44,34 @@ env::EnvCore& Core() {
   return *core;
 }
 
-bool IsClientError(int code) {
-  switch (static_cast<grpc::StatusCode>(code)) {
-    case grpc::StatusCode::INVALID_ARGUMENT:
-    case grpc::StatusCode::NOT_FOUND:
-    case grpc::StatusCode::RESOURCE_EXHAUSTED:
-    case grpc::StatusCode::FAILED_PRECONDITION:
-    case grpc::StatusCode::OUT_OF_RANGE:
-    case grpc::StatusCode::ALREADY_EXISTS:
+bool IsClientError(absl::StatusCode code) {
+  switch (code) {
+    case absl::StatusCode::kInvalidArgument:
+    case absl::StatusCode::kNotFound:
+    case absl::StatusCode::kResourceExhausted:
+    case absl::StatusCode::kFailedPrecondition:
+    case absl::StatusCode::kOutOfRange:
+    case absl::StatusCode::kAlreadyExists:
       return true;
     default:
       return false;
   }
 }
 
-void CheckStatus(const grpc::Status& status, const char* rpc) {
+void CheckStatus(const absl::Status& status, const char* rpc) {
   if (status.ok()) return;
-  AEROPILOT_FUZZ_CHECK(IsClientError(status.error_code()), "%s answered code %d: %s", rpc,
-                       static_cast<int>(status.error_code()), status.error_message().c_str());
+  const std::string message(status.message());
+  AEROPILOT_FUZZ_CHECK(IsClientError(status.code()), "%s answered code %d: %s", rpc,
+                       static_cast<int>(status.code()), message.c_str());
   // "<field>: <why>", e.g. "steps[3].action[0] (K_DC): must be finite".
-  AEROPILOT_FUZZ_CHECK(status.error_message().find(": ") != std::string::npos,
-                       "%s error names no field: %s", rpc, status.error_message().c_str());
+  AEROPILOT_FUZZ_CHECK(message.find(": ") != std::string::npos, "%s error names no field: %s",
+                       rpc, message.c_str());
 }
 
 void CheckSession(const v1::SessionRequest& request, const v1::SessionResponse& response) {
   AEROPILOT_FUZZ_CHECK(response.request_id() == request.request_id(), "request_id not echoed");
   if (response.has_error()) {
-    CheckStatus(grpc::Status(static_cast<grpc::StatusCode>(response.error().code()),
+    CheckStatus(absl::Status(static_cast<absl::StatusCode>(response.error().code()),
                              response.error().message()),
                 "Session");
     return;
@@ -120,7 +121,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         v1::ResetRequest request;
         if (!request.ParseFromArray(bytes, n)) break;
         v1::ResetResponse response;
-        const grpc::Status status = core.Reset(request, core.unary_caller(), &response);
+        const absl::Status status = core.Reset(request, core.unary_caller(), &response);
         CheckStatus(status, "Reset");
         if (status.ok()) {
           AEROPILOT_FUZZ_CHECK(response.episodes_size() == request.episodes_size(), "Reset count");
@@ -131,7 +132,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         v1::StepRequest request;
         if (!request.ParseFromArray(bytes, n)) break;
         v1::StepResponse response;
-        const grpc::Status status = core.Step(request, core.unary_caller(), &response);
+        const absl::Status status = core.Step(request, core.unary_caller(), &response);
         CheckStatus(status, "Step");
         if (status.ok()) {
           AEROPILOT_FUZZ_CHECK(response.results_size() == request.steps_size(), "Step count");

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <string>
 
@@ -60,6 +61,9 @@ EpisodeRequest ConsumeRequest(FuzzedDataProvider& data) {
     r.aero_scale = scale;
   }
   r.max_steps = MaybeInt(data, 2 * kMaxStepsPerInput);
+  r.alpha_limit_deg = MaybeDouble(data, "alpha_limit_deg");
+  r.reward_floor = MaybeDouble(data, "reward_floor");
+  r.diverged_step_reward = MaybeDouble(data, "diverged_step_reward");
   return r;
 }
 
@@ -76,6 +80,18 @@ void CheckResolved(const EpisodeRequest& r, const EpisodeConfig& c) {
   AEROPILOT_FUZZ_CHECK(c.substeps >= 1 && c.substeps <= 1000, "substeps %d", c.substeps);
   AEROPILOT_FUZZ_CHECK(c.max_steps >= 1, "max_steps %d", c.max_steps);
   if (r.seed) AEROPILOT_FUZZ_CHECK(c.seed == *r.seed, "seed not kept");
+  // The options in effect resolve to the same config, bit for bit.
+  const EpisodeRequest echoed = ResolvedRequest(c);
+  AEROPILOT_FUZZ_CHECK(ValidateEpisodeRequest(echoed).ok(), "echoed options invalid");
+  const EpisodeConfig again = ResolveEpisodeConfig(echoed, ~c.seed);
+  AEROPILOT_FUZZ_CHECK(std::memcmp(&again.alpha0_rad, &c.alpha0_rad, sizeof(double)) == 0 &&
+                           again.mach0 == c.mach0 && again.h0_m == c.h0_m &&
+                           again.seed == c.seed && again.aero_scale == c.aero_scale &&
+                           std::memcmp(&again.alpha_limit_rad, &c.alpha_limit_rad,
+                                       sizeof(double)) == 0 &&
+                           again.reward_floor == c.reward_floor &&
+                           again.diverged_step_reward == c.diverged_step_reward,
+                       "echoed options resolve to another episode (alpha0 %.17g)", c.alpha0_rad);
 }
 
 }  // namespace
@@ -83,8 +99,9 @@ void CheckResolved(const EpisodeRequest& r, const EpisodeConfig& c) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* bytes, size_t size) {
   FuzzedDataProvider data(bytes, size);
   const EpisodeRequest request = ConsumeRequest(data);
-  const std::string error = ValidateEpisodeRequest(request);
-  if (!error.empty()) {
+  const absl::Status validity = ValidateEpisodeRequest(request);
+  if (!validity.ok()) {
+    const std::string error(validity.message());
     // "<field>...: <why>" with a known field name.
     const std::string field = error.substr(0, error.find_first_of("[:"));
     AEROPILOT_FUZZ_CHECK(FindOptionDef(field) != nullptr, "unnamed error '%s'", error.c_str());
@@ -107,7 +124,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* bytes, size_t size) {
       action[k] = ConsumeDouble(data, space[k].low, space[k].high);
     }
     const std::span<const double> span(action.data(), space.size());
-    const bool valid = ValidateAction(config.action_mode, span, "action").empty();
+    const bool valid = ValidateAction(config.action_mode, span).ok();
     bool finite = true;
     for (double v : span) finite = finite && std::isfinite(v);
     AEROPILOT_FUZZ_CHECK(valid == finite, "ValidateAction disagrees with isfinite");
@@ -124,6 +141,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* bytes, size_t size) {
                          "truncation at %d of %d", episode.step(), config.max_steps);
     AEROPILOT_FUZZ_CHECK(episode.Observe(observation) == expected_obs, "observation size");
     if (!out.terminated) {
+      AEROPILOT_FUZZ_CHECK(out.reward >= config.reward_floor, "reward %g under the floor %g",
+                           out.reward, config.reward_floor);
+      AEROPILOT_FUZZ_CHECK(std::abs(episode.state()[kAlpha]) <= config.alpha_limit_rad,
+                           "alive past the alpha limit");
       for (int k = 0; k < expected_obs; ++k) {
         AEROPILOT_FUZZ_CHECK(std::isfinite(observation[k]), "non-finite observation %d alive", k);
       }

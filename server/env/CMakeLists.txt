@@ -1,17 +1,18 @@
 # The environment service: episode registry, sessions, limits, thread pool,
-# option/proto conversion (aeropilot_env) and aeropilot-env-server.
+# the gRPC edge (aeropilot_env) and aeropilot-env-server. The option/proto
+# conversion is aeropilot_protocol's.
 add_library(aeropilot_env
   thread_pool.cc
   episode_registry.cc
-  convert.cc
+  grpc_status.cc
   env_core.cc
   env_service.cc
   env_server.cc)
 target_include_directories(aeropilot_env PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(aeropilot_env PRIVATE AEROPILOT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(aeropilot_env PUBLIC
-  aeropilot_sim aeropilot_proto gRPC::grpc++ gRPC::grpc++_reflection spdlog::spdlog
-  absl::synchronization Threads::Threads)
+  aeropilot_sim aeropilot_protocol aeropilot_proto gRPC::grpc++ gRPC::grpc++_reflection spdlog::spdlog
+  absl::status absl::statusor absl::synchronization Threads::Threads)
 
 # TLS / mTLS / bearer-token credentials (rpc).
 target_link_libraries(aeropilot_env PUBLIC aeropilot_rpc)

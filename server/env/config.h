@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <string>
 
+#include "absl/status/status.h"
 #include "rpc/server_security.h"
 
 namespace aeropilot::env {
@@ -34,7 +35,7 @@ struct EnvServerConfig {
   rpc::ServerSecurityOptions security;
 };
 
-// Returns an empty string if the settings are usable, else what is wrong.
-std::string ValidateConfig(const EnvServerConfig& config);
+// OK if the settings are usable, else INVALID_ARGUMENT "<flag>: <why>".
+absl::Status ValidateConfig(const EnvServerConfig& config);
 
 }  // namespace aeropilot::env

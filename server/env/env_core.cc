@@ -11,19 +11,24 @@
 
 #include <spdlog/spdlog.h>
 
-#include "server/env/convert.h"
+#include "server/protocol/episode_options.h"
+#include "server/protocol/episode_result.h"
+#include "server/protocol/field_status.h"
+#include "server/protocol/spec.h"
 #include "server/sim/action_space.h"
-include "server/sim/options.h"
+#include "server/sim/options.h"
 #include "util/splitmix64.h"
+
+#ifndef AEROPILOT_VERSION
+#define AEROPILOT_VERSION "unknown"
+#endif
 
 namespace aeropilot::env {
 namespace {
 
-grpc::Status Invalid(std::string message) {
-  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::move(message));
-}
-grpc::Status Exhausted(std::string message) {
-  return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, std::move(message));
+absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentError(message); }
+absl::Status Exhausted(const std::string& message) {
+  return absl::ResourceExhaustedError(message);
 }
 
 std::string Field(const char* list, int i, const char* member) {
@@ -36,20 +41,20 @@ std::string Field(const char* list, int i, const char* member) {
 }
 
 // RESOURCE_EXHAUSTED for a request of `n` items in `list` over the limit.
-grpc::Status BatchTooLarge(const char* list, int n, uint32_t max_batch) {
+absl::Status BatchTooLarge(const char* list, int n, uint32_t max_batch) {
   return Exhausted(std::string(list) + ": " + std::to_string(n) +
                    " items exceed the batch limit of " + std::to_string(max_batch));
 }
 
 // INVALID_ARGUMENT for item `dup` of `list` repeating the id of item `first`.
-grpc::Status DuplicateInBatch(const char* list, int dup, EpisodeId id, int first) {
+absl::Status DuplicateInBatch(const char* list, int dup, EpisodeId id, int first) {
   return Invalid(Field(list, dup, "episode_id") + ": episode " + std::to_string(id) +
                  " appears more than once in the batch (also " + list + "[" +
                  std::to_string(first) + "]); each episode at most once per request");
 }
 
 // NOT_FOUND for an id that is not a live episode of this caller.
-grpc::Status NotFound(const std::string& field, EpisodeId id, Lookup why, const Caller& caller,
+absl::Status NotFound(const std::string& field, EpisodeId id, Lookup why, const Caller& caller,
                       double idle_expiry_s) {
   std::string m = field + ": episode " + std::to_string(id) + " not found";
   switch (why) {
@@ -74,7 +79,7 @@ grpc::Status NotFound(const std::string& field, EpisodeId id, Lookup why, const 
                : ": it belongs to a Session stream, and only that stream can use it";
       break;
   }
-  return grpc::Status(grpc::StatusCode::NOT_FOUND, std::move(m));
+  return absl::NotFoundError(m);
 }
 
 // The index of the first item (in request order) whose id repeats an earlier
@@ -102,6 +107,20 @@ bool PlainlyValidAction(sim::ActionMode mode, std::span<const double> action) {
     if (!std::isfinite(a)) return false;
   }
   return true;
+}
+
+// The sim's spec plus this server's limits and version.
+v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
+  v1::GetSpecResponse spec;
+  protocol::FillSimSpec(&spec);
+  auto* l = spec.mutable_limits();
+  l->set_max_episodes_per_server(limits.max_episodes);
+  l->set_max_episodes_per_session(limits.max_episodes_per_session);
+  l->set_max_batch(limits.max_batch);
+  l->set_idle_expiry_s(limits.idle_expiry_s);
+  l->set_max_message_bytes(limits.max_message_bytes);
+  spec.set_server_version(AEROPILOT_VERSION);
+  return spec;
 }
 
 uint64_t RandomBase() {
@@ -217,7 +236,7 @@ void EnvCore::Stats(v1::StatsResponse* r) const {
   r->set_server_id(config_.server_id.empty() ? HostName() : config_.server_id);
 }
 
-grpc::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
+absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
                            v1::StepResponse* response) {
   const int n = request.steps_size();
   if (n == 0) return Invalid("steps: empty batch (send at least one episode_id and action)");
@@ -261,14 +280,12 @@ grpc::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
     const sim::Episode& episode = slot.episode;
     const std::span<const double> action(item.action().data(), item.action().size());
     if (!PlainlyValidAction(episode.config().action_mode, action)) {
-      std::string why = sim::ValidateAction(episode.config().action_mode, action,
-                                            Field("steps", i, "action"));
-      if (!why.empty()) return Invalid(std::move(why));
+      absl::Status valid = sim::ValidateAction(episode.config().action_mode, action);
+      if (!valid.ok()) return protocol::PrefixField(protocol::ItemPath("steps", i), valid);
     }
     if (episode.done()) {
       const bool truncated = episode.step() >= episode.config().max_steps;
-      return grpc::Status(
-          grpc::StatusCode::FAILED_PRECONDITION,
+      return absl::FailedPreconditionError(
           Field("steps", i, "episode_id") + ": episode " + std::to_string(item.episode_id()) +
               (truncated ? " is truncated" : " is terminated") + " (step " +
               std::to_string(episode.step()) + "); Reset it before stepping again");
@@ -284,7 +301,8 @@ grpc::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
       sim::Episode& episode = slots[i]->episode;
       const sim::StepOutcome outcome =
           episode.Step(std::span<const double>(item.action().data(), item.action().size()));
-      FillResult(item.episode_id(), episode, outcome, results->Mutable(static_cast<int>(i)));
+      protocol::FillResult(item.episode_id(), episode, outcome,
+                           results->Mutable(static_cast<int>(i)));
     }
   });
   if (!caller.is_session()) {
@@ -292,10 +310,10 @@ grpc::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
     for (Slot* s : slots) s->last_used_ns.store(now, std::memory_order_relaxed);
   }
   env_steps_.fetch_add(n, std::memory_order_relaxed);
-  return grpc::Status::OK;
+  return absl::OkStatus();
 }
 
-grpc::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
+absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
                             v1::ResetResponse* response) {
   const int n = request.episodes_size();
   if (n == 0) {
@@ -308,9 +326,10 @@ grpc::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
   auto& requests = scratch.requests;
   requests.resize(n);
   for (int i = 0; i < n; ++i) {
-    std::string why = ToEpisodeRequest(request.episodes(i).options(),
-                                       Field("episodes", i, "options."), &requests[i]);
-    if (!why.empty()) return Invalid(std::move(why));
+    absl::StatusOr<sim::EpisodeRequest> r =
+        protocol::ToEpisodeRequest(request.episodes(i).options());
+    if (!r.ok()) return protocol::PrefixField(Field("episodes", i, "options"), r.status());
+    requests[i] = *std::move(r);
   }
 
   auto& slots = scratch.slots;
@@ -386,9 +405,9 @@ grpc::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
       Slot& slot = *slots[i];
       slot.episode.Reset(episode_config);
       auto* r = results->Mutable(static_cast<int>(i));
-      FillResult(slot.id(), slot.episode, sim::StepOutcome{}, r);
+      protocol::FillResult(slot.id(), slot.episode, sim::StepOutcome{}, r);
       r->set_seed(episode_config.seed);
-      FillResolvedOptions(requests[i], episode_config, r->mutable_options());
+      protocol::FillResolvedOptions(requests[i], episode_config, r->mutable_options());
     }
   });
   const int64_t now = NowNs();
@@ -402,10 +421,10 @@ grpc::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
     }
   }
   episodes_created_.fetch_add(new_count, std::memory_order_relaxed);
-  return grpc::Status::OK;
+  return absl::OkStatus();
 }
 
-grpc::Status EnvCore::Close(const v1::CloseRequest& request, Caller& caller,
+absl::Status EnvCore::Close(const v1::CloseRequest& request, Caller& caller,
                             v1::CloseResponse* response) {
   const int n = request.episode_ids_size();
   if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
@@ -423,7 +442,7 @@ grpc::Status EnvCore::Close(const v1::CloseRequest& request, Caller& caller,
     ++closed;
   }
   response->set_closed(closed);
-  return grpc::Status::OK;
+  return absl::OkStatus();
 }
 
 }  // namespace aeropilot::env

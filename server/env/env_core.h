@@ -1,8 +1,8 @@
 // The environment service without its transport: Reset / Step / Close /
 // GetSpec / Stats over the episode registry, shared by the unary RPCs and the
 // Session stream. Every request is validated whole before anything changes
-// (all-or-nothing); errors are grpc::Status values whose message names the
-// field ("steps[3].action: ...").
+// (all-or-nothing); errors are absl::Status values (the gRPC edge maps them
+// with ToGrpcStatus) whose message names the field ("steps[3].action: ...").
 #pragma once
 
 #include <atomic>
@@ -13,8 +13,7 @@
 #include <thread>
 #include <unordered_set>
 
-#include <grpcpp/support/status.h>
-
+#include "absl/status/status.h"
 #include "aeropilot/v1/env.pb.h"
 #include "server/env/config.h"
 #include "server/env/episode_registry.h"
@@ -42,9 +41,9 @@ class EnvCore {
   const EnvServerConfig& config() const { return config_; }
   const v1::GetSpecResponse& spec() const { return spec_; }
 
-  grpc::Status Reset(const v1::ResetRequest& request, Caller& caller, v1::ResetResponse* response);
-  grpc::Status Step(const v1::StepRequest& request, Caller& caller, v1::StepResponse* response);
-  grpc::Status Close(const v1::CloseRequest& request, Caller& caller, v1::CloseResponse* response);
+  absl::Status Reset(const v1::ResetRequest& request, Caller& caller, v1::ResetResponse* response);
+  absl::Status Step(const v1::StepRequest& request, Caller& caller, v1::StepResponse* response);
+  absl::Status Close(const v1::CloseRequest& request, Caller& caller, v1::CloseResponse* response);
   void Stats(v1::StatsResponse* response) const;
 
   // A Session stream starts / ends; ending frees every episode it owns.

@@ -28,38 +28,39 @@ void ConfigureProcess() {
   mallopt(M_ARENA_MAX, std::max(4, 2 * hw));
 }
 
-bool ParseAddress(const std::string& address, std::string* host, int* port) {
+absl::StatusOr<HostPort> ParseAddress(const std::string& address) {
+  const auto bad = [&] {
+    return absl::InvalidArgumentError("address: '" + address +
+                                      "' is not HOST:PORT with a port in [0, 65535]");
+  };
   const size_t colon = address.rfind(':');
-  if (colon == std::string::npos || colon == 0 || colon + 1 >= address.size()) return false;
+  if (colon == std::string::npos || colon == 0 || colon + 1 >= address.size()) return bad();
   const std::string h = address.substr(0, colon);
   const std::string p = address.substr(colon + 1);
-  if (h.front() == '[' ? h.back() != ']' : h.find(':') != std::string::npos) return false;
+  if (h.front() == '[' ? h.back() != ']' : h.find(':') != std::string::npos) return bad();
   if (p.size() > 5 || !std::all_of(p.begin(), p.end(), [](char c) { return c >= '0' && c <= '9'; }))
-    return false;
+    return bad();
   const int value = std::stoi(p);
-  if (value > 65535) return false;
-  *host = h;
-  *port = value;
-  return true;
+  if (value > 65535) return bad();
+  return HostPort{h, value};
 }
 
-std::string ValidateConfig(const EnvServerConfig& c) {
-  std::string host;
-  int port = 0;
-  if (!ParseAddress(c.address, &host, &port)) {
-    return "address: '" + c.address + "' is not HOST:PORT with a port in [0, 65535]";
+absl::Status ValidateConfig(const EnvServerConfig& c) {
+  if (absl::StatusOr<HostPort> address = ParseAddress(c.address); !address.ok()) {
+    return address.status();
   }
-  if (c.threads < 0) return "threads: must be >= 0 (0: automatic)";
+  const auto bad = [](const char* message) { return absl::InvalidArgumentError(message); };
+  if (c.threads < 0) return bad("threads: must be >= 0 (0: automatic)");
   const EnvLimits& l = c.limits;
-  if (l.max_episodes < 1) return "max-episodes: must be >= 1";
-  if (l.max_episodes > (1u << 30)) return "max-episodes: at most 2^30";
-  if (l.max_episodes_per_session < 1) return "max-episodes-per-session: must be >= 1";
-  if (l.max_batch < 1) return "max-batch: must be >= 1";
-  if (!(l.idle_expiry_s > 0)) return "idle-expiry-s: must be > 0 (inf: never)";
+  if (l.max_episodes < 1) return bad("max-episodes: must be >= 1");
+  if (l.max_episodes > (1u << 30)) return bad("max-episodes: at most 2^30");
+  if (l.max_episodes_per_session < 1) return bad("max-episodes-per-session: must be >= 1");
+  if (l.max_batch < 1) return bad("max-batch: must be >= 1");
+  if (!(l.idle_expiry_s > 0)) return bad("idle-expiry-s: must be > 0 (inf: never)");
   if (l.max_message_bytes < (64u << 10) || l.max_message_bytes > (1u << 31) - 1) {
-    return "max-message-bytes: must be in [65536, 2147483647]";
+    return bad("max-message-bytes: must be in [65536, 2147483647]");
   }
-  return {};
+  return absl::OkStatus();
 }
 
 EnvServer::EnvServer(const EnvServerConfig& config) : config_(config) {}
@@ -71,23 +72,14 @@ EnvServer::~EnvServer() {
   }
 }
 
-bool EnvServer::Start(std::string* error) {
-  const std::string why = ValidateConfig(config_);
-  if (!why.empty()) {
-    *error = why;
-    return false;
-  }
-  std::string host;
-  int requested_port = 0;
-  ParseAddress(config_.address, &host, &requested_port);
+absl::Status EnvServer::Start() {
+  if (absl::Status valid = ValidateConfig(config_); !valid.ok()) return valid;
+  const std::string host = ParseAddress(config_.address)->host;
 
   std::string security_error;
   const auto credentials =
       rpc::MakeServerCredentials(config_.security, config_.address, &security_error);
-  if (!credentials) {
-    *error = security_error;
-    return false;
-  }
+  if (!credentials) return absl::InvalidArgumentError(security_error);
 
   core_ = std::make_unique<EnvCore>(config_);
   service_ = std::make_unique<EnvServiceImpl>(core_.get());
@@ -112,14 +104,13 @@ bool EnvServer::Start(std::string* error) {
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   server_ = builder.BuildAndStart();
   if (!server_ || port_ == 0) {
-    *error = "cannot listen on " + config_.address +
-             " (port already in use, or not an address of this host)";
     server_.reset();
-    return false;
+    return absl::UnavailableError("cannot listen on " + config_.address +
+                                  " (port already in use, or not an address of this host)");
   }
   bound_address_ = host + ":" + std::to_string(port_);
   SetServing(true);
-  return true;
+  return absl::OkStatus();
 }
 
 void EnvServer::SetServing(bool serving) {

@@ -10,6 +10,8 @@
 
 #include <grpcpp/server.h>
 
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "server/env/config.h"
 #include "server/env/env_core.h"
 #include "server/env/env_service.h"
@@ -25,9 +27,15 @@ namespace aeropilot::env {
 //   call in gRPC's own locks) is turned off.
 void ConfigureProcess();
 
-// Splits "HOST:PORT" (HOST may be a name, an IPv4 address or [IPv6]); false
-// if the form is wrong or the port is not in [0, 65535].
-bool ParseAddress(const std::string& address, std::string* host, int* port);
+struct HostPort {
+  std::string host;
+  int port = 0;
+};
+
+// Splits "HOST:PORT" (HOST may be a name, an IPv4 address or [IPv6]);
+// INVALID_ARGUMENT "address: ..." if the form is wrong or the port is not in
+// [0, 65535].
+absl::StatusOr<HostPort> ParseAddress(const std::string& address);
 
 class EnvServer {
  public:
@@ -36,8 +44,10 @@ class EnvServer {
   EnvServer(const EnvServer&) = delete;
   EnvServer& operator=(const EnvServer&) = delete;
 
-  // Binds and starts serving; on failure returns false with `error` set.
-  bool Start(std::string* error);
+  // Binds and starts serving. Errors: INVALID_ARGUMENT for settings that
+  // ValidateConfig refuses or unusable TLS files, UNAVAILABLE if the address
+  // cannot be listened on.
+  absl::Status Start();
 
   int port() const { return port_; }
   // HOST:PORT with the port actually bound (e.g. "127.0.0.1:41377").

@@ -7,6 +7,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "server/env/grpc_status.h"
+
 namespace aeropilot::env {
 namespace {
 
@@ -17,11 +19,13 @@ grpc::ServerUnaryReactor* FinishWith(grpc::CallbackServerContext* context, grpc:
   return reactor;
 }
 
-void LogRejected(const char* rpc, const grpc::Status& status) {
+// Logs a rejected call and answers it with gRPC's status.
+grpc::Status Answered(const char* rpc, const absl::Status& status) {
   if (!status.ok()) {
-    spdlog::debug("{} rejected: code {} {}", rpc, static_cast<int>(status.error_code()),
-                  status.error_message());
+    spdlog::debug("{} rejected: code {} {}", rpc, static_cast<int>(status.code()),
+                  std::string(status.message()));
   }
+  return ToGrpcStatus(status);
 }
 
 // A response on its own arena, reused for the next response once written.
@@ -178,7 +182,7 @@ class SessionReactor final
 void AnswerSessionRequest(EnvCore& core, Caller& caller, const v1::SessionRequest& request,
                           v1::SessionResponse* response) {
   response->set_request_id(request.request_id());
-  grpc::Status status;
+  absl::Status status;
   switch (request.kind_case()) {
     case v1::SessionRequest::kReset:
       status = core.Reset(request.reset(), caller, response->mutable_reset());
@@ -193,15 +197,14 @@ void AnswerSessionRequest(EnvCore& core, Caller& caller, const v1::SessionReques
       *response->mutable_spec() = core.spec();
       break;
     case v1::SessionRequest::KIND_NOT_SET:
-      status = grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                            "kind: not set (send one of reset, step, close, spec)");
+      status = absl::InvalidArgumentError("kind: not set (send one of reset, step, close, spec)");
       break;
   }
   if (!status.ok()) {
-    LogRejected("Session", status);
+    const grpc::Status answer = Answered("Session", status);
     auto* error = response->mutable_error();  // replaces any partial answer
-    error->set_code(static_cast<int32_t>(status.error_code()));
-    error->set_message(status.error_message());
+    error->set_code(static_cast<int32_t>(answer.error_code()));
+    error->set_message(answer.error_message());
   }
 }
 
@@ -227,25 +230,22 @@ grpc::ServerUnaryReactor* EnvServiceImpl::GetSpec(grpc::CallbackServerContext* c
 grpc::ServerUnaryReactor* EnvServiceImpl::Reset(grpc::CallbackServerContext* context,
                                                 const v1::ResetRequest* request,
                                                 v1::ResetResponse* response) {
-  grpc::Status status = core_->Reset(*request, core_->unary_caller(), response);
-  LogRejected("Reset", status);
-  return FinishWith(context, std::move(status));
+  return FinishWith(context,
+                    Answered("Reset", core_->Reset(*request, core_->unary_caller(), response)));
 }
 
 grpc::ServerUnaryReactor* EnvServiceImpl::Step(grpc::CallbackServerContext* context,
                                                const v1::StepRequest* request,
                                                v1::StepResponse* response) {
-  grpc::Status status = core_->Step(*request, core_->unary_caller(), response);
-  LogRejected("Step", status);
-  return FinishWith(context, std::move(status));
+  return FinishWith(context,
+                    Answered("Step", core_->Step(*request, core_->unary_caller(), response)));
 }
 
 grpc::ServerUnaryReactor* EnvServiceImpl::Close(grpc::CallbackServerContext* context,
                                                 const v1::CloseRequest* request,
                                                 v1::CloseResponse* response) {
-  grpc::Status status = core_->Close(*request, core_->unary_caller(), response);
-  LogRejected("Close", status);
-  return FinishWith(context, std::move(status));
+  return FinishWith(context,
+                    Answered("Close", core_->Close(*request, core_->unary_caller(), response)));
 }
 
 grpc::ServerUnaryReactor* EnvServiceImpl::Stats(grpc::CallbackServerContext* context,

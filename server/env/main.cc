@@ -64,10 +64,8 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
 
   if (port >= 0) {
-    std::string host;
-    int ignored = 0;
-    if (aeropilot::env::ParseAddress(config.address, &host, &ignored)) {
-      config.address = host + ":" + std::to_string(port);
+    if (auto address = aeropilot::env::ParseAddress(config.address); address.ok()) {
+      config.address = address->host + ":" + std::to_string(port);
     }
   }
 
@@ -81,9 +79,8 @@ int main(int argc, char** argv) {
 
   aeropilot::env::ConfigureProcess();
   aeropilot::env::EnvServer server(config);
-  std::string error;
-  if (!server.Start(&error)) {
-    spdlog::critical("{}", error);
+  if (const absl::Status started = server.Start(); !started.ok()) {
+    spdlog::critical("{}", std::string(started.message()));
     return 1;
   }
   spdlog::info("aeropilot-env-server on {}: {} episodes max ({} per session), batch {}, "

@@ -26,7 +26,7 @@ target_link_libraries(aeropilot_eval_policy PUBLIC aeropilot_eval_core aeropilot
 
 add_library(aeropilot_eval_service request_convert.cc eval_service.cc)
 target_link_libraries(aeropilot_eval_service PUBLIC
-  aeropilot_eval_policy aeropilot_proto gRPC::grpc++)
+  aeropilot_eval_policy aeropilot_protocol aeropilot_proto gRPC::grpc++ absl::statusor)
 
 add_executable(aeropilot-eval-server main.cc)
 target_link_libraries(aeropilot-eval-server PRIVATE

@@ -88,9 +88,9 @@ std::string CheckRange(const std::string& field, double v, double lo, double hi)
 
 grpc::Status EvalServiceImpl::Evaluate(grpc::ServerContext* ctx, const v1::EvaluateRequest* req,
                                        grpc::ServerWriter<v1::EvaluateResponse>* writer) {
-  std::string err;
-  auto policy = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths, &err);
-  if (!policy) return Invalid(err);
+  auto made = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
+  if (!made.ok()) return Invalid(std::string(made.status().message()));
+  const std::shared_ptr<const GainPolicy> policy = *std::move(made);
   const bool explicit_scenarios = req->scenarios_size() > 0;
   if (explicit_scenarios && req->count() != 0 && req->count() != uint32_t(req->scenarios_size())) {
     return Invalid("count: give either scenarios or count (got " +
@@ -114,8 +114,9 @@ grpc::Status EvalServiceImpl::Evaluate(grpc::ServerContext* ctx, const v1::Evalu
     const auto& sc = explicit_scenarios ? req->scenarios(i) : empty;
     const std::string prefix =
         explicit_scenarios ? "scenarios[" + std::to_string(i) + "]" : "defaults";
-    err = ResolveScenario(sc, &req->defaults(), req->seed(), i, prefix, &configs[i]);
-    if (!err.empty()) return Invalid(err);
+    auto config = ResolveScenario(sc, &req->defaults(), req->seed(), i, prefix);
+    if (!config.ok()) return Invalid(std::string(config.status().message()));
+    configs[i] = *std::move(config);
   }
   std::vector<EpisodeRun> runs;
   const grpc::Status st =
@@ -137,9 +138,9 @@ grpc::Status EvalServiceImpl::Evaluate(grpc::ServerContext* ctx, const v1::Evalu
 grpc::Status EvalServiceImpl::Robustness(grpc::ServerContext* ctx,
                                          const v1::RobustnessRequest* req,
                                          grpc::ServerWriter<v1::RobustnessResponse>* writer) {
-  std::string err;
-  auto policy = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths, &err);
-  if (!policy) return Invalid(err);
+  auto made = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
+  if (!made.ok()) return Invalid(std::string(made.status().message()));
+  const std::shared_ptr<const GainPolicy> policy = *std::move(made);
   const double u = req->has_uncertainty() ? req->uncertainty() : kDefaultUncertainty;
   if (!std::isfinite(u) || u < 0.0 || u >= 1.0) {
     return Invalid("uncertainty: " + std::to_string(u) + " is outside [0, 1)");
@@ -172,9 +173,10 @@ grpc::Status EvalServiceImpl::Robustness(grpc::ServerContext* ctx,
   std::vector<sim::EpisodeConfig> configs(n);
   for (uint32_t i = 0; i < n; ++i) {
     const size_t j = i % scenarios.size();
-    err = ResolveScenario(scenarios[j], nullptr, req->seed(), i,
-                          "scenarios[" + std::to_string(j) + "]", &configs[i]);
-    if (!err.empty()) return Invalid(err);
+    auto config = ResolveScenario(scenarios[j], nullptr, req->seed(), i,
+                                  "scenarios[" + std::to_string(j) + "]");
+    if (!config.ok()) return Invalid(std::string(config.status().message()));
+    configs[i] = *std::move(config);
     configs[i].aero_scale = DrawAeroScale(SeedFor(~req->seed(), i), u);
   }
   std::vector<EpisodeRun> runs;
@@ -197,9 +199,9 @@ grpc::Status EvalServiceImpl::Robustness(grpc::ServerContext* ctx,
 
 grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::MarginsRequest* req,
                                       grpc::ServerWriter<v1::MarginsResponse>* writer) {
-  std::string err;
-  auto policy = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths, &err);
-  if (!policy) return Invalid(err);
+  auto made = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
+  if (!made.ok()) return Invalid(std::string(made.status().message()));
+  const std::shared_ptr<const GainPolicy> policy = *std::move(made);
   std::vector<double> heights(req->heights_m().begin(), req->heights_m().end());
   if (heights.empty()) heights = {6000.0, 8000.0, 10000.0};
   if (heights.size() > options_.max_heights) {
@@ -210,7 +212,8 @@ grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::Margin
   const sim::OptionDef* a_def = sim::FindOptionDef("alpha0_deg");
   const sim::OptionDef* c_def = sim::FindOptionDef("command_mps2");
   for (size_t i = 0; i < heights.size(); ++i) {
-    err = CheckRange("heights_m[" + std::to_string(i) + "]", heights[i], h_def->min, h_def->max);
+    const std::string err =
+        CheckRange("heights_m[" + std::to_string(i) + "]", heights[i], h_def->min, h_def->max);
     if (!err.empty()) return Invalid(err);
   }
   MarginOptions o;

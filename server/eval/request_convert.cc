@@ -4,18 +4,23 @@
 #include <exception>
 
 #include "server/eval/checkpoint_policy.h"
+#include "server/protocol/episode_options.h"
+#include "server/protocol/episode_result.h"
+#include "server/protocol/field_status.h"
 #include "server/sim/constants.h"
 
 namespace aeropilot::eval {
 namespace {
 
-std::string CheckGains(const v1::GainVector& g, const std::string& field) {
+absl::Status CheckGains(const v1::GainVector& g, const std::string& field) {
   const double v[4] = {g.k_dc(), g.k_a(), g.k_i(), g.k_g()};
   static const char* names[4] = {"k_dc", "k_a", "k_i", "k_g"};
   for (int i = 0; i < 4; ++i) {
-    if (!std::isfinite(v[i])) return field + "." + names[i] + ": must be finite";
+    if (!std::isfinite(v[i])) {
+      return absl::InvalidArgumentError(field + "." + names[i] + ": must be finite");
+    }
   }
-  return {};
+  return absl::OkStatus();
 }
 
 sim::Gains ToGains(const v1::GainVector& g) { return {g.k_dc(), g.k_a(), g.k_i(), g.k_g()}; }
@@ -39,14 +44,15 @@ void FillResponse(const BrokenLoopResponse& r, v1::Response* out) {
 
 }  // namespace
 
-std::shared_ptr<const GainPolicy> MakePolicy(const v1::Policy& p,
-                                             std::shared_ptr<const GainPolicy> baseline,
-                                             bool allow_paths, std::string* error) {
+absl::StatusOr<std::shared_ptr<const GainPolicy>> MakePolicy(
+    const v1::Policy& p, std::shared_ptr<const GainPolicy> baseline, bool allow_paths) {
   try {
     switch (p.kind_case()) {
       case v1::Policy::kConstantGains: {
-        *error = CheckGains(p.constant_gains(), "policy.constant_gains");
-        if (!error->empty()) return nullptr;
+        if (absl::Status valid = CheckGains(p.constant_gains(), "policy.constant_gains");
+            !valid.ok()) {
+          return valid;
+        }
         return std::make_shared<ConstantGainPolicy>(ToGains(p.constant_gains()));
       }
       case v1::Policy::kGainTable: {
@@ -60,8 +66,8 @@ std::shared_ptr<const GainPolicy> MakePolicy(const v1::Policy& p,
       }
       case v1::Policy::kBaseline:
         if (!baseline) {
-          *error = "policy.baseline: this server has no baseline table loaded";
-          return nullptr;
+          return absl::InvalidArgumentError(
+              "policy.baseline: this server has no baseline table loaded");
         }
         return baseline;
       case v1::Policy::kCheckpoint:
@@ -69,17 +75,16 @@ std::shared_ptr<const GainPolicy> MakePolicy(const v1::Policy& p,
                                                p.name().empty() ? "checkpoint" : p.name());
       case v1::Policy::kCheckpointPath:
         if (!allow_paths) {
-          *error = "policy.checkpoint_path: reading files is disabled on this server "
-                   "(start it with --allow-checkpoint-paths, or send the bytes)";
-          return nullptr;
+          return absl::InvalidArgumentError(
+              "policy.checkpoint_path: reading files is disabled on this server "
+              "(start it with --allow-checkpoint-paths, or send the bytes)");
         }
         return CheckpointGainPolicy::FromFile(p.checkpoint_path());
       case v1::Policy::KIND_NOT_SET:
         break;
     }
-    *error = "policy: set one of constant_gains, gain_table, baseline, checkpoint, "
-             "checkpoint_path";
-    return nullptr;
+    return absl::InvalidArgumentError(
+        "policy: set one of constant_gains, gain_table, baseline, checkpoint, checkpoint_path");
   } catch (const std::exception& e) {
     std::string field = "policy";
     switch (p.kind_case()) {
@@ -88,75 +93,39 @@ std::shared_ptr<const GainPolicy> MakePolicy(const v1::Policy& p,
       case v1::Policy::kCheckpointPath: field = "policy.checkpoint_path: "; break;
       default: field = "policy: "; break;
     }
-    *error = field + e.what();
-    return nullptr;
+    return absl::InvalidArgumentError(field + e.what());
   }
 }
 
-std::string ResolveScenario(const v1::EpisodeOptions& scenario, const v1::EpisodeOptions* defaults,
-                            uint64_t request_seed, uint64_t index, const std::string& prefix,
-                            sim::EpisodeConfig* out) {
+absl::StatusOr<sim::EpisodeConfig> ResolveScenario(const v1::EpisodeOptions& scenario,
+                                                   const v1::EpisodeOptions* defaults,
+                                                   uint64_t request_seed, uint64_t index,
+                                                   const std::string& prefix) {
   v1::EpisodeOptions o;
   if (defaults) o = *defaults;
   if (scenario.aero_scale_size() > 0) o.clear_aero_scale();
   o.MergeFrom(scenario);
 
-  sim::EpisodeRequest r;
-  if (o.has_seed()) r.seed = o.seed();
-  if (o.has_alpha0_deg()) r.alpha0_deg = o.alpha0_deg();
-  if (o.has_mach0()) r.mach0 = o.mach0();
-  if (o.has_h0_m()) r.h0_m = o.h0_m();
-  if (o.has_command_mps2()) r.command_mps2 = o.command_mps2();
-  switch (o.reward()) {
-    case v1::REWARD_VARIANT_UNSPECIFIED: break;
-    case v1::REWARD_VARIANT_SHAPED: r.reward = sim::RewardVariant::kShaped; break;
-    case v1::REWARD_VARIANT_UNSHAPED: r.reward = sim::RewardVariant::kUnshaped; break;
-    default: return prefix + ".reward: unknown value " + std::to_string(o.reward());
+  absl::StatusOr<sim::EpisodeRequest> r = protocol::ToEpisodeRequest(o);
+  if (!r.ok()) return protocol::PrefixField(prefix, r.status());
+  if (r->action_mode && *r->action_mode != sim::ActionMode::kGains) {
+    return absl::InvalidArgumentError(
+        prefix + ".action_mode: the evaluator flies gain policies; only ACTION_MODE_GAINS");
   }
-  if (o.action_mode() != v1::ACTION_MODE_UNSPECIFIED && o.action_mode() != v1::ACTION_MODE_GAINS) {
-    return prefix + ".action_mode: the evaluator flies gain policies; only ACTION_MODE_GAINS";
+  if (r->command_mps2 && *r->command_mps2 == 0.0) {
+    return absl::InvalidArgumentError(
+        prefix + ".command_mps2: must be nonzero (the step metrics are relative to it)");
   }
-  if (o.has_substeps()) r.substeps = o.substeps();
-  if (o.has_max_steps()) r.max_steps = o.max_steps();
-  if (o.aero_scale_size() != 0) {
-    if (o.aero_scale_size() != sim::kAeroCoefficientCount) {
-      return prefix + ".aero_scale: " + std::to_string(o.aero_scale_size()) +
-             " factors given, expected 0 or 9";
-    }
-    sim::AeroScale s;
-    for (int i = 0; i < sim::kAeroCoefficientCount; ++i) s[i] = o.aero_scale(i);
-    r.aero_scale = s;
+  if (r->max_steps && *r->max_steps < 2) {
+    return absl::InvalidArgumentError(prefix +
+                                      ".max_steps: the step metrics need at least 2 steps");
   }
-  const std::string err = sim::ValidateEpisodeRequest(r);
-  if (!err.empty()) return prefix + "." + err;
-  if (r.command_mps2 && *r.command_mps2 == 0.0) {
-    return prefix + ".command_mps2: must be nonzero (the step metrics are relative to it)";
-  }
-  if (r.max_steps && *r.max_steps < 2) {
-    return prefix + ".max_steps: the step metrics need at least 2 steps";
-  }
-  *out = sim::ResolveEpisodeConfig(r, SeedFor(request_seed, index));
-  return {};
-}
-
-void FillResolvedOptions(const sim::EpisodeConfig& c, v1::EpisodeOptions* out) {
-  out->set_seed(c.seed);
-  out->set_alpha0_deg(c.alpha0_rad * sim::kRadToDeg);
-  out->set_mach0(c.mach0);
-  out->set_h0_m(c.h0_m);
-  out->set_command_mps2(c.command_mps2);
-  out->set_reward(c.reward == sim::RewardVariant::kShaped ? v1::REWARD_VARIANT_SHAPED
-                                                          : v1::REWARD_VARIANT_UNSHAPED);
-  out->set_action_mode(v1::ACTION_MODE_GAINS);
-  out->set_substeps(c.substeps);
-  out->clear_aero_scale();
-  for (double f : c.aero_scale) out->add_aero_scale(f);
-  out->set_max_steps(c.max_steps);
+  return sim::ResolveEpisodeConfig(*r, SeedFor(request_seed, index));
 }
 
 void FillEpisode(const sim::EpisodeConfig& config, const EpisodeRun& run, bool with_trajectory,
                  v1::EpisodeEvaluation* out) {
-  FillResolvedOptions(config, out->mutable_options());
+  protocol::FillResolvedOptions(config, out->mutable_options());
   for (double f : config.aero_scale) out->add_aero_scale(f);
   auto* m = out->mutable_metrics();
   const auto& r = run.metrics;
@@ -172,22 +141,7 @@ void FillEpisode(const sim::EpisodeConfig& config, const EpisodeRun& run, bool w
   m->set_peak_abs_delta_dot_rad_s(r.peak_abs_delta_dot_rad_s);
   if (!with_trajectory) return;
   auto* tr = out->mutable_trajectory();
-  for (const auto& s : run.states) {
-    auto* st = tr->add_states();
-    st->set_t(s.t);
-    st->set_alpha(s.alpha);
-    st->set_q(s.q);
-    st->set_theta(s.theta);
-    st->set_mach(s.mach);
-    st->set_h(s.h);
-    st->set_delta(s.delta);
-    st->set_delta_dot(s.delta_dot);
-    st->set_az(s.az);
-    st->set_az_ref(s.az_ref);
-    st->set_x_i(s.x_i);
-    st->set_az_cmd(s.az_cmd);
-    st->set_step(s.step);
-  }
+  for (const auto& s : run.states) protocol::FillState(s, tr->add_states());
   for (const auto& g : run.gains) ToProto(g, tr->add_gains());
 }
 

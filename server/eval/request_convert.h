@@ -1,12 +1,15 @@
 // Conversions between the EvalService protocol and the evaluation core, with
 // the validation that names the offending field ("policy.constant_gains.k_g:
-// must be finite", "scenarios[3].substeps: 0 is outside [1, 1000]").
+// must be finite", "scenarios[3].substeps: 0 is outside [1, 1000]"). The
+// episode options go through aeropilot_protocol (the env service's
+// conversion); only the evaluator's own rules are added here.
 #pragma once
 
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "aeropilot/v1/eval.pb.h"
 #include "server/eval/batch.h"
 #include "server/eval/gain_policy.h"
@@ -16,21 +19,23 @@
 namespace aeropilot::eval {
 
 // Policy message -> GainPolicy. `baseline` is what BaselinePolicy means.
-// On bad input returns nullptr and sets *error to "<field>: <why>".
-// `allow_paths`: whether checkpoint_path may be read on this server.
-std::shared_ptr<const GainPolicy> MakePolicy(const v1::Policy& p,
-                                             std::shared_ptr<const GainPolicy> baseline,
-                                             bool allow_paths, std::string* error);
+// Bad input: INVALID_ARGUMENT "<field>: <why>". `allow_paths`: whether
+// checkpoint_path may be read on this server.
+absl::StatusOr<std::shared_ptr<const GainPolicy>> MakePolicy(
+    const v1::Policy& p, std::shared_ptr<const GainPolicy> baseline, bool allow_paths);
 
-// One scenario (defaults merged under it) -> resolved config; the item's
-// seed is SeedFor(request_seed, index) when the scenario leaves it unset.
-// Only gains mode is accepted. Returns "" or "<prefix>.<field>: <why>".
-std::string ResolveScenario(const v1::EpisodeOptions& scenario, const v1::EpisodeOptions* defaults,
-                            uint64_t request_seed, uint64_t index, const std::string& prefix,
-                            sim::EpisodeConfig* out);
+// One scenario (`defaults` merged under it; may be null) -> resolved config;
+// the item's seed is SeedFor(request_seed, index) when the scenario leaves it
+// unset. On top of the protocol's checks: only gains mode, a nonzero command
+// and at least 2 steps (the step metrics need them). Bad input:
+// INVALID_ARGUMENT "<prefix>.<field>: <why>".
+absl::StatusOr<sim::EpisodeConfig> ResolveScenario(const v1::EpisodeOptions& scenario,
+                                                   const v1::EpisodeOptions* defaults,
+                                                   uint64_t request_seed, uint64_t index,
+                                                   const std::string& prefix);
 
-// The options in effect, every field set.
-void FillResolvedOptions(const sim::EpisodeConfig& c, v1::EpisodeOptions* out);
+// The episode's options in effect (protocol::FillResolvedOptions: they
+// reproduce it bit for bit), metrics and, if asked, trajectory.
 void FillEpisode(const sim::EpisodeConfig& config, const EpisodeRun& run, bool with_trajectory,
                  v1::EpisodeEvaluation* out);
 void FillSummary(const BatchSummary& s, v1::EvaluationSummary* out);

@@ -8,6 +8,7 @@ add_library(aeropilot_sim
   reference_filter.cc
   options.cc
   action_space.cc
+  observation.cc
   episode.cc)
 target_include_directories(aeropilot_sim PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_sim PUBLIC Eigen3::Eigen)
+target_link_libraries(aeropilot_sim PUBLIC Eigen3::Eigen absl::status)

@@ -44,25 +44,24 @@ std::span<const Dimension> ObservationSpace(ActionMode mode) {
   return kGainsObservation;
 }
 
-std::string ValidateAction(ActionMode mode, std::span<const double> action,
-                           const std::string& field) {
+absl::Status ValidateAction(ActionMode mode, std::span<const double> action) {
   const auto space = ActionSpace(mode);
   // The stream is built only on the error paths: this runs on every step.
   if (action.size() != space.size()) {
     std::ostringstream s;
-    s << field << ": expected " << space.size() << " values ("
+    s << "action: expected " << space.size() << " values ("
       << (mode == ActionMode::kFin ? "delta_c" : "K_DC, K_A, K_I, K_g") << "), got "
       << action.size();
-    return s.str();
+    return absl::InvalidArgumentError(s.str());
   }
   for (size_t i = 0; i < action.size(); ++i) {
     if (!std::isfinite(action[i])) {
       std::ostringstream s;
-      s << field << "[" << i << "] (" << space[i].name << "): must be finite, got " << action[i];
-      return s.str();
+      s << "action[" << i << "] (" << space[i].name << "): must be finite, got " << action[i];
+      return absl::InvalidArgumentError(s.str());
     }
   }
-  return {};
+  return absl::OkStatus();
 }
 
 }  // namespace aeropilot::sim

@@ -2,8 +2,8 @@
 #pragma once
 
 #include <span>
-#include <string>
 
+#include "absl/status/status.h"
 #include "server/sim/episode_config.h"
 
 namespace aeropilot::sim {
@@ -23,9 +23,9 @@ std::span<const Dimension> ObservationSpace(ActionMode mode);
 inline constexpr int kMaxActionSize = 4;
 inline constexpr int kMaxObservationSize = 6;
 
-// Empty if `action` has the mode's length and finite entries, else
-// "<field>...: <why>" with `field` as the prefix (e.g. "steps[3].action").
-std::string ValidateAction(ActionMode mode, std::span<const double> action,
-                           const std::string& field);
+// OK if `action` has the mode's length and finite entries, else
+// INVALID_ARGUMENT "action: <why>" or "action[<i>] (<name>): <why>", e.g.
+// "action[2] (K_I): must be finite, got nan" (callers prefix their field).
+absl::Status ValidateAction(ActionMode mode, std::span<const double> action);
 
 }  // namespace aeropilot::sim

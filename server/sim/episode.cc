@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "server/sim/initial_state.h"
+#include "server/sim/observation.h"
+
 namespace aeropilot::sim {
 namespace {
 
@@ -22,11 +25,7 @@ void Episode::Reset(const EpisodeConfig& config) {
   model_ = AirframeModel{};
   model_.aero = AeroCoefficients::Scaled(config.aero_scale);
   reference_.Reset();
-  x_ = {};
-  x_[kAlpha] = config.alpha0_rad;
-  x_[kTheta] = config.alpha0_rad;  // level flight: gamma0 = 0
-  x_[kMach] = config.mach0;
-  x_[kH] = config.h0_m;
+  x_ = LevelFlightState(config.alpha0_rad, config.mach0, config.h0_m);
   az_ = NormalAcceleration(model_, x_);
   step_ = 0;
   done_ = false;
@@ -62,8 +61,11 @@ StepOutcome Episode::Step(std::span<const double> action) {
                             : kInfinity;
   if (!std::isfinite(reward)) {
     // No reward can be computed: the step itself is charged as diverged too.
+    // Written as "this step's charge plus the remaining steps' charge", the
+    // order of operations of the alpha-limit branch below (and of the
+    // trainer's rule before the rule moved here), so both agree to the bit.
     out.terminated = true;
-    out.reward = config_.diverged_step_reward * (remaining + 1);
+    out.reward = config_.diverged_step_reward + config_.diverged_step_reward * remaining;
   } else {
     out.reward = std::max(reward, config_.reward_floor);
     if (std::abs(x_[kAlpha]) > config_.alpha_limit_rad) {
@@ -78,19 +80,7 @@ StepOutcome Episode::Step(std::span<const double> action) {
 }
 
 int Episode::Observe(std::span<double> out) const {
-  if (config_.action_mode == ActionMode::kGains) {
-    out[0] = x_[kAlpha];
-    out[1] = x_[kMach];
-    out[2] = x_[kH];
-    return 3;
-  }
-  out[0] = x_[kAlpha];
-  out[1] = x_[kQ];
-  out[2] = x_[kMach];
-  out[3] = x_[kH];
-  out[4] = az_;
-  out[5] = AzTarget();
-  return 6;
+  return sim::Observe(config_.action_mode, x_, az_, AzTarget(), out);
 }
 
 EpisodeSnapshot Episode::Snapshot() const {

@@ -31,23 +31,27 @@ class Episode {
  public:
   Episode();
 
-  // Starts an episode at config's initial state: q0 = 0, theta0 = alpha0
-  // (level flight), actuator at rest, xI = 0, reference filter at zero.
+  // Starts an episode at config's initial state (LevelFlightState: q0 = 0,
+  // theta0 = alpha0, actuator at rest, xI = 0), reference filter at zero.
   void Reset(const EpisodeConfig& config);
 
   // Advances one control step with `action` held constant (length and
   // finiteness checked by the caller with ValidateAction; entries are clipped
   // to the action space here). Requires !done(). The reward (Eq. 24) is
   // evaluated at the end of the step and floored at config.reward_floor. The
-  // episode terminates as diverged when the state stops being finite (reward
-  // config.diverged_step_reward for this and every remaining step) or when
-  // |alpha| exceeds config.alpha_limit_rad (the step's reward plus
-  // diverged_step_reward per remaining step); it is truncated otherwise once
-  // max_steps steps are flown.
+  // episode terminates as diverged when the state (a_z included) or the
+  // reward stops being finite (reward: config.diverged_step_reward for this
+  // step plus as much per remaining step) or when |alpha| exceeds
+  // config.alpha_limit_rad (the step's floored reward plus
+  // diverged_step_reward per remaining step); otherwise it is truncated once
+  // max_steps steps are flown. This is the one rule of how an episode ends:
+  // servers, evaluators and trainers read terminated and reward from here.
+  // With the defaults (no limit, no floor, -10) it is SPEC's rule.
   StepOutcome Step(std::span<const double> action);
 
-  // The observation of the current state; `out` holds kMaxObservationSize.
-  // Returns the number of entries written.
+  // The observation of the current state (sim::Observe of the episode's
+  // action mode); `out` holds kMaxObservationSize. Returns the number of
+  // entries written.
   int Observe(std::span<double> out) const;
 
   EpisodeSnapshot Snapshot() const;

@@ -42,7 +42,7 @@ constexpr OptionDef kDefs[] = {
      kDefaultDivergedStepReward, -1e6, 0.0},
 };
 
-std::string OutOfRange(const OptionDef& d, double v, const std::string& suffix = "") {
+absl::Status OutOfRange(const OptionDef& d, double v, const std::string& suffix = "") {
   std::ostringstream s;
   s.precision(17);
   if (!std::isfinite(v)) {
@@ -50,23 +50,23 @@ std::string OutOfRange(const OptionDef& d, double v, const std::string& suffix =
   } else {
     s << d.name << suffix << ": " << v << " is outside [" << d.min << ", " << d.max << "]";
   }
-  return s.str();
+  return absl::InvalidArgumentError(s.str());
 }
 
-std::string CheckDouble(const char* name, const std::optional<double>& v) {
-  if (!v) return {};
+absl::Status CheckDouble(const char* name, const std::optional<double>& v) {
+  if (!v) return absl::OkStatus();
   const OptionDef& d = *FindOptionDef(name);
   if (!std::isfinite(*v) || *v < d.min || *v > d.max) return OutOfRange(d, *v);
-  return {};
+  return absl::OkStatus();
 }
 
-std::string CheckInt(const char* name, const std::optional<int64_t>& v) {
-  if (!v) return {};
+absl::Status CheckInt(const char* name, const std::optional<int64_t>& v) {
+  if (!v) return absl::OkStatus();
   const OptionDef& d = *FindOptionDef(name);
   if (static_cast<double>(*v) < d.min || static_cast<double>(*v) > d.max) {
     return OutOfRange(d, static_cast<double>(*v));
   }
-  return {};
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -80,14 +80,15 @@ const OptionDef* FindOptionDef(const std::string& name) {
   return nullptr;
 }
 
-std::string ValidateEpisodeRequest(const EpisodeRequest& r) {
-  for (auto err : {CheckDouble("alpha0_deg", r.alpha0_deg), CheckDouble("mach0", r.mach0),
-                   CheckDouble("h0_m", r.h0_m), CheckDouble("command_mps2", r.command_mps2),
-                   CheckInt("substeps", r.substeps), CheckInt("max_steps", r.max_steps),
-                   CheckDouble("alpha_limit_deg", r.alpha_limit_deg),
-                   CheckDouble("reward_floor", r.reward_floor),
-                   CheckDouble("diverged_step_reward", r.diverged_step_reward)}) {
-    if (!err.empty()) return err;
+absl::Status ValidateEpisodeRequest(const EpisodeRequest& r) {
+  for (absl::Status status :
+       {CheckDouble("alpha0_deg", r.alpha0_deg), CheckDouble("mach0", r.mach0),
+        CheckDouble("h0_m", r.h0_m), CheckDouble("command_mps2", r.command_mps2),
+        CheckInt("substeps", r.substeps), CheckInt("max_steps", r.max_steps),
+        CheckDouble("alpha_limit_deg", r.alpha_limit_deg),
+        CheckDouble("reward_floor", r.reward_floor),
+        CheckDouble("diverged_step_reward", r.diverged_step_reward)}) {
+    if (!status.ok()) return status;
   }
   if (r.aero_scale) {
     const OptionDef& d = *FindOptionDef("aero_scale");
@@ -100,8 +101,36 @@ std::string ValidateEpisodeRequest(const EpisodeRequest& r) {
       }
     }
   }
-  return {};
+  return absl::OkStatus();
 }
+
+namespace {
+
+// Degrees to radians: alpha0 as the sim always converted it, the limit as the
+// trainer always did (deg * pi / 180), so a limit set in degrees compares
+// exactly as before.
+double Alpha0Radians(double deg) { return deg * kDegToRad; }
+double AlphaLimitRadians(double deg) { return deg * kPi / 180.0; }
+
+// A value in degrees within the option's bounds that `to_rad` maps back to
+// exactly `rad`, so that options echoed from a drawn start reproduce it bit
+// for bit when resubmitted: the plain conversion if it does, else the nearest
+// such value a few ulps either side (the degrees `rad` came from are one).
+double RoundTripDegrees(double rad, double (*to_rad)(double), const char* option) {
+  const OptionDef& d = *FindOptionDef(option);
+  const double deg = rad * kRadToDeg;
+  double up = deg, down = deg;
+  for (int i = 0; i < 8; ++i) {
+    for (double v : {up, down}) {
+      if (to_rad(v) == rad && v >= d.min && v <= d.max) return v;
+    }
+    up = std::nextafter(up, kInfinity);
+    down = std::nextafter(down, -kInfinity);
+  }
+  return deg;
+}
+
+}  // namespace
 
 EpisodeConfig ResolveEpisodeConfig(const EpisodeRequest& r, uint64_t fresh_seed) {
   EpisodeConfig c;
@@ -112,7 +141,7 @@ EpisodeConfig ResolveEpisodeConfig(const EpisodeRequest& r, uint64_t fresh_seed)
   const double alpha_deg = rng.Uniform(-kAlpha0MaxDeg, kAlpha0MaxDeg);
   const double mach = rng.Uniform(kMach0Min, kMach0Max);
   const double h = rng.Uniform(kH0Min, kH0Max);
-  c.alpha0_rad = r.alpha0_deg.value_or(alpha_deg) * kDegToRad;
+  c.alpha0_rad = Alpha0Radians(r.alpha0_deg.value_or(alpha_deg));
   c.mach0 = r.mach0.value_or(mach);
   c.h0_m = r.h0_m.value_or(h);
   c.command_mps2 = r.command_mps2.value_or(kDefaultCommand);
@@ -121,12 +150,30 @@ EpisodeConfig ResolveEpisodeConfig(const EpisodeRequest& r, uint64_t fresh_seed)
   c.substeps = static_cast<int>(r.substeps.value_or(kDefaultSubsteps));
   c.aero_scale = r.aero_scale.value_or(kUnitAeroScale);
   c.max_steps = static_cast<int>(r.max_steps.value_or(kEpisodeSteps));
-  // Degrees to radians as the trainer always did (deg * pi / 180), so a limit
-  // set in degrees compares exactly as before.
-  c.alpha_limit_rad = r.alpha_limit_deg ? *r.alpha_limit_deg * kPi / 180.0 : kInfinity;
+  c.alpha_limit_rad = r.alpha_limit_deg ? AlphaLimitRadians(*r.alpha_limit_deg) : kInfinity;
   c.reward_floor = r.reward_floor.value_or(-kInfinity);
   c.diverged_step_reward = r.diverged_step_reward.value_or(kDefaultDivergedStepReward);
   return c;
+}
+
+EpisodeRequest ResolvedRequest(const EpisodeConfig& c) {
+  EpisodeRequest r;
+  r.seed = c.seed;
+  r.alpha0_deg = RoundTripDegrees(c.alpha0_rad, Alpha0Radians, "alpha0_deg");
+  r.mach0 = c.mach0;
+  r.h0_m = c.h0_m;
+  r.command_mps2 = c.command_mps2;
+  r.reward = c.reward;
+  r.action_mode = c.action_mode;
+  r.substeps = c.substeps;
+  r.aero_scale = c.aero_scale;
+  r.max_steps = c.max_steps;
+  if (std::isfinite(c.alpha_limit_rad)) {
+    r.alpha_limit_deg = RoundTripDegrees(c.alpha_limit_rad, AlphaLimitRadians, "alpha_limit_deg");
+  }
+  if (std::isfinite(c.reward_floor)) r.reward_floor = c.reward_floor;
+  r.diverged_step_reward = c.diverged_step_reward;
+  return r;
 }
 
 }  // namespace aeropilot::sim

@@ -9,6 +9,7 @@
 #include <span>
 #include <string>
 
+#include "absl/status/status.h"
 #include "server/sim/episode_config.h"
 
 namespace aeropilot::sim {
@@ -39,14 +40,23 @@ struct EpisodeRequest {
   std::optional<double> alpha_limit_deg, reward_floor, diverged_step_reward;
 };
 
-// Checks every set field against its definition. Returns an empty string if
-// valid, else "<field>: <why>" for the first bad field (non-finite values and
-// values outside [min, max] are bad).
-std::string ValidateEpisodeRequest(const EpisodeRequest& request);
+// Checks every set field against its definition. OK if valid, else
+// INVALID_ARGUMENT with the message "<field>: <why>" for the first bad field
+// (non-finite values and values outside [min, max] are bad), e.g.
+// "aero_scale[4] (d_n): must be finite, got nan".
+absl::Status ValidateEpisodeRequest(const EpisodeRequest& request);
 
 // Fills the unset fields: seed from `fresh_seed` when unset; alpha0, Mach0
 // and h0 drawn uniformly from the envelope with a generator seeded by the
 // seed (so the same seed gives the same start). `request` must be valid.
 EpisodeConfig ResolveEpisodeConfig(const EpisodeRequest& request, uint64_t fresh_seed);
+
+// The inverse of ResolveEpisodeConfig: a request with every option set that
+// resolves to exactly `config` (bit for bit, whatever the fresh seed). The
+// angles are given in degrees that convert back to the config's radians
+// exactly; an infinite alpha limit or reward floor ("none") stays unset.
+// `config` must come from ResolveEpisodeConfig (possibly with aero_scale
+// replaced by valid factors).
+EpisodeRequest ResolvedRequest(const EpisodeConfig& config);
 
 }  // namespace aeropilot::sim

@@ -46,8 +46,8 @@ class ProbesTest : public ::testing::Test {
     config.address = "127.0.0.1:0";
     config.threads = 1;
     server_ = std::make_unique<aeropilot::env::EnvServer>(config);
-    std::string error;
-    ASSERT_TRUE(server_->Start(&error)) << error;
+    const absl::Status started = server_->Start();
+    ASSERT_TRUE(started.ok()) << started;
   }
   std::unique_ptr<aeropilot::env::EnvServer> server_;
 };
@@ -232,9 +232,8 @@ class ProbeBinariesTest : public ::testing::Test {
     config.threads = 1;
     config.security = security;
     auto server = std::make_unique<aeropilot::env::EnvServer>(config);
-    std::string error;
-    if (!server->Start(&error)) {
-      ADD_FAILURE() << error;
+    if (const absl::Status started = server->Start(); !started.ok()) {
+      ADD_FAILURE() << started;
       return nullptr;
     }
     return server;

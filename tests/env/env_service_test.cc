@@ -7,7 +7,8 @@
 #include <set>
 #include <thread>
 
-#include "server/env/convert.h"
+#include "server/protocol/episode_options.h"
+#include "server/protocol/episode_result.h"
 #include "server/sim/action_space.h"
 #include "server/sim/constants.h"
 #include "tests/env/env_test_util.h"
@@ -205,12 +206,13 @@ TEST(EnvService, StepThroughGrpcEqualsInProcessStepping) {
 
   std::vector<sim::Episode> local(options.size());
   for (size_t i = 0; i < options.size(); ++i) {
-    sim::EpisodeRequest er;
-    ASSERT_EQ(ToEpisodeRequest(options[i], "", &er), "");
+    const auto converted = protocol::ToEpisodeRequest(options[i]);
+    ASSERT_TRUE(converted.ok()) << converted.status();
+    const sim::EpisodeRequest& er = *converted;
     const auto config = sim::ResolveEpisodeConfig(er, 0);
     local[i].Reset(config);
     v1::EpisodeResult want;
-    FillResult(ids[i], local[i], {}, &want);
+    protocol::FillResult(ids[i], local[i], {}, &want);
     ExpectSameResult(reset.episodes(static_cast<int>(i)), want);
   }
   for (int k = 0; k < 200; ++k) {
@@ -233,7 +235,7 @@ TEST(EnvService, StepThroughGrpcEqualsInProcessStepping) {
     for (size_t i = 0; i < options.size(); ++i) {
       const auto outcome = local[i].Step(actions[i]);
       v1::EpisodeResult want;
-      FillResult(ids[i], local[i], outcome, &want);
+      protocol::FillResult(ids[i], local[i], outcome, &want);
       ExpectSameResult(got.results(static_cast<int>(i)), want);
     }
   }

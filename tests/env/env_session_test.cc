@@ -4,7 +4,8 @@
 #include <set>
 #include <thread>
 
-#include "server/env/convert.h"
+#include "server/protocol/episode_options.h"
+#include "server/protocol/episode_result.h"
 #include "tests/env/env_test_util.h"
 
 namespace aeropilot::env::testing {
@@ -208,8 +209,9 @@ TEST(EnvSession, StepThroughStreamEqualsInProcess) {
   v1::EpisodeOptions o = Options(31);
   o.set_action_mode(v1::ACTION_MODE_FIN);
   const auto ids = s.ResetIds(NewEpisodes(1, o));
-  sim::EpisodeRequest er;
-  ASSERT_EQ(ToEpisodeRequest(o, "", &er), "");
+  const auto converted = protocol::ToEpisodeRequest(o);
+  ASSERT_TRUE(converted.ok()) << converted.status();
+  const sim::EpisodeRequest& er = *converted;
   sim::Episode local;
   local.Reset(sim::ResolveEpisodeConfig(er, 0));
   for (int k = 0; k < 100; ++k) {
@@ -218,7 +220,7 @@ TEST(EnvSession, StepThroughStreamEqualsInProcess) {
     ASSERT_TRUE(r.has_step());
     const auto outcome = local.Step(a);
     v1::EpisodeResult want;
-    FillResult(ids[0], local, outcome, &want);
+    protocol::FillResult(ids[0], local, outcome, &want);
     ExpectSameResult(r.step().results(0), want);
   }
   EXPECT_TRUE(s.End().ok());

@@ -30,9 +30,8 @@ inline EnvServerConfig TestConfig() {
 class TestServer {
  public:
   explicit TestServer(EnvServerConfig config = TestConfig()) : server_(config) {
-    std::string error;
-    if (!server_.Start(&error)) {
-      ADD_FAILURE() << "server did not start: " << error;
+    if (const absl::Status started = server_.Start(); !started.ok()) {
+      ADD_FAILURE() << "server did not start: " << started;
       return;
     }
     channel_ = NewChannel();

@@ -9,7 +9,6 @@
 
 #include <gtest/gtest.h>
 
-#include "server/env/convert.h"
 #include "server/env/env_core.h"
 #include "server/env/env_server.h"
 #include "server/env/episode_registry.h"
@@ -161,59 +160,35 @@ TEST(EnvLockSet, LocksEachSlotOnceInIndexOrderWithoutDeadlock) {
   EXPECT_EQ(rounds.load(), 8000);
 }
 
-TEST(EnvConvert, OptionsRoundTripAndDefaults) {
-  v1::EpisodeOptions o;
-  sim::EpisodeRequest req;
-  ASSERT_EQ(ToEpisodeRequest(o, "x.", &req), "");
-  EXPECT_FALSE(req.seed || req.alpha0_deg || req.reward || req.action_mode || req.aero_scale);
-  o.set_reward(v1::REWARD_VARIANT_UNSHAPED);
-  o.set_action_mode(v1::ACTION_MODE_FIN);
-  o.set_substeps(7);
-  ASSERT_EQ(ToEpisodeRequest(o, "x.", &req), "");
-  EXPECT_EQ(*req.reward, sim::RewardVariant::kUnshaped);
-  EXPECT_EQ(*req.action_mode, sim::ActionMode::kFin);
-  EXPECT_EQ(*req.substeps, 7);
-  o.add_aero_scale(1.0);
-  EXPECT_EQ(ToEpisodeRequest(o, "x.", &req).rfind("x.aero_scale: 1 factors given", 0), 0u);
-
-  // A drawn alpha0 is echoed as degrees that convert back to the same radians.
-  for (uint64_t seed = 0; seed < 200; ++seed) {
-    sim::EpisodeRequest r;
-    r.seed = seed;
-    const auto config = sim::ResolveEpisodeConfig(r, 0);
-    v1::EpisodeOptions out;
-    FillResolvedOptions(r, config, &out);
-    EXPECT_EQ(out.alpha0_deg() * sim::kDegToRad, config.alpha0_rad) << seed;
-  }
-}
-
 TEST(EnvConfig, AddressesAndLimitsAreValidated) {
-  std::string host;
-  int port = -1;
-  EXPECT_TRUE(ParseAddress("127.0.0.1:0", &host, &port));
-  EXPECT_EQ(host, "127.0.0.1");
-  EXPECT_EQ(port, 0);
-  EXPECT_TRUE(ParseAddress("[::1]:50051", &host, &port));
-  EXPECT_EQ(host, "[::1]");
-  EXPECT_TRUE(ParseAddress("localhost:8080", &host, &port));
-  EXPECT_FALSE(ParseAddress("127.0.0.1", &host, &port));
-  EXPECT_FALSE(ParseAddress(":50051", &host, &port));
-  EXPECT_FALSE(ParseAddress("127.0.0.1:70000", &host, &port));
-  EXPECT_FALSE(ParseAddress("127.0.0.1:abc", &host, &port));
-  EXPECT_FALSE(ParseAddress("::1:5", &host, &port));
+  const auto parsed = [](const std::string& a) { return ParseAddress(a); };
+  ASSERT_TRUE(parsed("127.0.0.1:0").ok());
+  EXPECT_EQ(parsed("127.0.0.1:0")->host, "127.0.0.1");
+  EXPECT_EQ(parsed("127.0.0.1:0")->port, 0);
+  ASSERT_TRUE(parsed("[::1]:50051").ok());
+  EXPECT_EQ(parsed("[::1]:50051")->host, "[::1]");
+  EXPECT_EQ(parsed("[::1]:50051")->port, 50051);
+  EXPECT_TRUE(parsed("localhost:8080").ok());
+  for (const char* bad : {"127.0.0.1", ":50051", "127.0.0.1:70000", "127.0.0.1:abc", "::1:5"}) {
+    const auto r = parsed(bad);
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_EQ(r.status().message(),
+              "address: '" + std::string(bad) + "' is not HOST:PORT with a port in [0, 65535]");
+  }
   EnvServerConfig c;
-  EXPECT_EQ(ValidateConfig(c), "");
+  EXPECT_TRUE(ValidateConfig(c).ok());
   c.limits.max_batch = 0;
-  EXPECT_NE(ValidateConfig(c).find("max-batch"), std::string::npos);
+  EXPECT_EQ(ValidateConfig(c).message(), "max-batch: must be >= 1");
   c = {};
   c.limits.idle_expiry_s = -1;
-  EXPECT_NE(ValidateConfig(c).find("idle-expiry-s"), std::string::npos);
+  EXPECT_EQ(ValidateConfig(c).message(), "idle-expiry-s: must be > 0 (inf: never)");
   c = {};
   c.address = "nowhere";
   EnvServer server(c);
-  std::string error;
-  EXPECT_FALSE(server.Start(&error));
-  EXPECT_NE(error.find("address"), std::string::npos);
+  const absl::Status refused = server.Start();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(refused.message()).rfind("address: 'nowhere'", 0), 0u) << refused;
 }
 
 
@@ -230,13 +205,13 @@ TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
   config.reaper_interval_s = 0.005;
   EnvCore core(config);
   std::atomic<int> unexpected{0};
-  const auto ok_or = [&](const grpc::Status& s, std::initializer_list<grpc::StatusCode> allowed) {
+  const auto ok_or = [&](const absl::Status& s, std::initializer_list<absl::StatusCode> allowed) {
     if (s.ok()) return true;
     for (auto c : allowed) {
-      if (s.error_code() == c) return false;
+      if (s.code() == c) return false;
     }
     ++unexpected;
-    ADD_FAILURE() << s.error_code() << " " << s.error_message();
+    ADD_FAILURE() << s;
     return false;
   };
   const auto step_request = [](const std::vector<uint64_t>& ids) {
@@ -257,7 +232,7 @@ TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
         v1::ResetRequest reset;
         for (int i = 0; i < 40; ++i) reset.add_episodes()->mutable_options()->set_max_steps(5);
         v1::ResetResponse rr;
-        if (!ok_or(core.Reset(reset, caller, &rr), {grpc::StatusCode::RESOURCE_EXHAUSTED})) {
+        if (!ok_or(core.Reset(reset, caller, &rr), {absl::StatusCode::kResourceExhausted})) {
           core.EndSession(caller);
           continue;
         }
@@ -269,7 +244,7 @@ TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
         }
         v1::StepResponse done;
         ok_or(core.Step(step_request(ids), caller, &done),
-              {grpc::StatusCode::FAILED_PRECONDITION});
+              {absl::StatusCode::kFailedPrecondition});
         v1::CloseRequest close;
         for (size_t i = 0; i < ids.size(); i += 2) close.add_episode_ids(ids[i]);
         v1::CloseResponse cr;
@@ -305,12 +280,12 @@ TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
         if (b != a) ids.push_back(b);
         v1::StepResponse sr;
         ok_or(core.Step(step_request(ids), core.unary_caller(), &sr),
-              {grpc::StatusCode::NOT_FOUND, grpc::StatusCode::FAILED_PRECONDITION});
+              {absl::StatusCode::kNotFound, absl::StatusCode::kFailedPrecondition});
         if (k % 10 == t) {
           v1::ResetRequest re;
           re.add_episodes()->set_episode_id(a);
           v1::ResetResponse rr;
-          ok_or(core.Reset(re, core.unary_caller(), &rr), {grpc::StatusCode::NOT_FOUND});
+          ok_or(core.Reset(re, core.unary_caller(), &rr), {absl::StatusCode::kNotFound});
         }
         if (k % 50 == 49) {
           v1::CloseRequest c;

@@ -30,8 +30,8 @@ class EnvServerAccessTest : public testing::CertificateTest {
     config.threads = 1;
     config.security = security;
     server_ = std::make_unique<EnvServer>(config);
-    std::string error;
-    ASSERT_TRUE(server_->Start(&error)) << error;
+    const absl::Status started = server_->Start();
+    ASSERT_TRUE(started.ok()) << started;
   }
 
   std::unique_ptr<v1::EnvService::Stub> Stub(const rpc::ClientSecurityOptions& security) {
@@ -145,16 +145,17 @@ TEST_F(EnvServerAccessTest, StartRefusesBadSecuritySettings) {
   config.address = "0.0.0.0:0";
   config.security.auth_token = kToken;
   EnvServer server(config);
-  std::string error;
-  EXPECT_FALSE(server.Start(&error));
-  EXPECT_EQ(error.rfind("--auth-token:", 0), 0u) << error;
+  const absl::Status refused = server.Start();
+  EXPECT_FALSE(refused.ok());
+  EXPECT_EQ(std::string(refused.message()).rfind("--auth-token:", 0), 0u) << refused;
 
   EnvServerConfig half;
   half.address = "127.0.0.1:0";
   half.security.tls_cert_file = certs_->server_pem;
   EnvServer half_server(half);
-  EXPECT_FALSE(half_server.Start(&error));
-  EXPECT_EQ(error, "--tls-key: required with --tls-cert");
+  const absl::Status half_refused = half_server.Start();
+  EXPECT_FALSE(half_refused.ok());
+  EXPECT_EQ(half_refused.message(), "--tls-key: required with --tls-cert");
 }
 
 }  // namespace

@@ -25,8 +25,8 @@ class TrainerAccessTest : public testing::CertificateTest {
     config.security = TlsServer();
     config.security.auth_token = kToken;
     server_ = std::make_unique<env::EnvServer>(config);
-    std::string error;
-    ASSERT_TRUE(server_->Start(&error)) << error;
+    const absl::Status started = server_->Start();
+    ASSERT_TRUE(started.ok()) << started;
   }
 
   // One Reset over a fresh session; false with the session's error.

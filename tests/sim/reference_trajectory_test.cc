@@ -71,7 +71,7 @@ TEST_P(ReferenceTrajectoryTest, ReproducesTrajectoryAndReturn) {
   AeroScale scale;
   for (int i = 0; i < kAeroCoefficientCount; ++i) scale[i] = c["aero_scale"][i].get<double>();
   req.aero_scale = scale;
-  ASSERT_EQ(ValidateEpisodeRequest(req), "");
+  ASSERT_TRUE(ValidateEpisodeRequest(req).ok()) << ValidateEpisodeRequest(req);
 
   Episode ep;
   ep.Reset(ResolveEpisodeConfig(req, 0));

@@ -24,8 +24,8 @@ std::unique_ptr<EnvServer> StartServer(const std::string& id) {
   config.threads = 1;
   config.server_id = id;
   auto server = std::make_unique<EnvServer>(config);
-  std::string error;
-  EXPECT_TRUE(server->Start(&error)) << error;
+  const absl::Status started = server->Start();
+  EXPECT_TRUE(started.ok()) << started;
   return server;
 }
 
