@@ -179,6 +179,20 @@ TEST_F(EnvBadInput, ResetRequests) {
        "episodes[1].options.substeps: 0 is outside [1, 1000]"},
       {"substeps 1001", [](auto* o) { o->set_substeps(1001); }, "episodes[1].options.substeps"},
       {"max_steps 0", [](auto* o) { o->set_max_steps(0); }, "episodes[1].options.max_steps"},
+      {"alpha limit below 1 deg", [](auto* o) { o->set_alpha_limit_deg(0.5); },
+       "episodes[1].options.alpha_limit_deg: 0.5 is outside [1, 180]"},
+      {"alpha limit above 180 deg", [](auto* o) { o->set_alpha_limit_deg(200); },
+       "episodes[1].options.alpha_limit_deg: 200 is outside [1, 180]"},
+      {"alpha limit inf", [](auto* o) { o->set_alpha_limit_deg(kInf); },
+       "episodes[1].options.alpha_limit_deg: must be finite, got inf"},
+      {"reward floor positive", [](auto* o) { o->set_reward_floor(1); },
+       "episodes[1].options.reward_floor: 1 is outside [-1000000, 0]"},
+      {"reward floor -inf", [](auto* o) { o->set_reward_floor(-kInf); },
+       "episodes[1].options.reward_floor: must be finite, got -inf"},
+      {"diverged step reward positive", [](auto* o) { o->set_diverged_step_reward(10); },
+       "episodes[1].options.diverged_step_reward: 10 is outside [-1000000, 0]"},
+      {"diverged step reward NaN", [](auto* o) { o->set_diverged_step_reward(kNaN); },
+       "episodes[1].options.diverged_step_reward: must be finite, got nan"},
       {"reward 7", [](auto* o) { o->set_reward(static_cast<v1::RewardVariant>(7)); },
        "episodes[1].options.reward: 7 is not a RewardVariant"},
       {"action_mode -1", [](auto* o) { o->set_action_mode(static_cast<v1::ActionMode>(-1)); },
@@ -307,6 +321,13 @@ TEST_F(EnvBadInput, SessionErrorsAreInBand) {
     r.mutable_reset()->add_episodes()->mutable_options()->set_substeps(0);
     cases.push_back({"bad option", r, grpc::StatusCode::INVALID_ARGUMENT,
                      "episodes[0].options.substeps"});
+  }
+  {
+    v1::SessionRequest r;
+    r.mutable_reset()->add_episodes();
+    r.mutable_reset()->add_episodes()->mutable_options()->set_alpha_limit_deg(0);
+    cases.push_back({"bad divergence option", r, grpc::StatusCode::INVALID_ARGUMENT,
+                     "episodes[1].options.alpha_limit_deg: 0 is outside [1, 180]"});
   }
   {
     v1::SessionRequest r;

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 
+#include "server/sim/initial_state.h"
+#include "server/sim/observation.h"
 #include "server/sim/options.h"
 
 namespace aeropilot::sim {
@@ -134,6 +136,63 @@ TEST(EpisodeTest, AlphaLimitTerminatesWithThePenaltyPerRemainingStep) {
   const double charge = -7.0 * (200 - k);
   EXPECT_LE(o.reward, charge);
   EXPECT_GE(o.reward, charge - 3.0);
+}
+
+// A step whose state stops being finite: charged diverged_step_reward for
+// itself plus as much per remaining step, in the alpha-limit branch's order of
+// operations (so a trainer's "floor, then floor per remaining step" agrees to
+// the bit for any penalty); the steps before are floored.
+TEST(EpisodeTest, NonFiniteStepChargesItselfAndTheRemainingSteps) {
+  EpisodeConfig c = Config(1);
+  c.alpha0_rad = 0;
+  c.mach0 = 3;
+  c.h0_m = 10000;
+  c.reward_floor = -3.7;
+  c.diverged_step_reward = -3.7;
+  const double bad[4] = {3, 0.05, 100, 2};
+  Episode ep;
+  ep.Reset(c);
+  StepOutcome o;
+  int k = 0;
+  while (!ep.done()) {
+    o = ep.Step(bad);
+    ++k;
+    if (!o.terminated) EXPECT_GE(o.reward, -3.7) << "step " << k;
+  }
+  ASSERT_TRUE(o.terminated);
+  EXPECT_FALSE(std::isfinite(ep.state()[kAlpha]) && std::isfinite(ep.state()[kDelta]) &&
+               std::isfinite(ep.state()[kQ]));
+  const double remaining = 200 - k;
+  const double want = -3.7 + -3.7 * remaining;
+  EXPECT_EQ(std::memcmp(&o.reward, &want, sizeof(double)), 0) << o.reward << " vs " << want;
+}
+
+// The observation and the initial state are the sim's one definition, used by
+// Episode and by whoever flies a state without one.
+TEST(EpisodeTest, ObservationAndInitialStateComeFromTheSimsFunctions) {
+  Episode ep;
+  const EpisodeConfig c = Config(8);
+  ep.Reset(c);
+  EXPECT_EQ(ep.state(), LevelFlightState(c.alpha0_rad, c.mach0, c.h0_m));
+  for (int k = 0; k < 30; ++k) {
+    ep.Step(kGoodGains);
+    double obs[kMaxObservationSize];
+    ASSERT_EQ(ep.Observe(obs), kGainsObservationSize);
+    const GainsObservation g = ObserveGains(ep.state());
+    for (int i = 0; i < kGainsObservationSize; ++i) EXPECT_EQ(obs[i], g[i]);
+  }
+  EXPECT_EQ(ObserveGains(ep.state())[0], ep.state()[kAlpha]);
+  EXPECT_EQ(ObserveGains(ep.state())[1], ep.state()[kMach]);
+  EXPECT_EQ(ObserveGains(ep.state())[2], ep.state()[kH]);
+  EXPECT_EQ(static_cast<size_t>(kGainsObservationSize),
+            ObservationSpace(ActionMode::kGains).size());
+  const PlantState x = LevelFlightState(0.1, 3.0, 8000.0);
+  EXPECT_EQ(x[kAlpha], 0.1);
+  EXPECT_EQ(x[kTheta], 0.1);
+  EXPECT_EQ(x[kQ], 0.0);
+  EXPECT_EQ(x[kDelta], 0.0);
+  EXPECT_EQ(x[kDeltaDot], 0.0);
+  EXPECT_EQ(x[kXi], 0.0);
 }
 
 TEST(EpisodeTest, ActionsAreClippedToTheActionSpace) {
