@@ -61,7 +61,6 @@ class EnvServer {
   void Wait();
 
   EnvCore& core() { return *core_; }
-  grpc::Server* grpc_server() { return server_.get(); }
 
  private:
   EnvServerConfig config_;

@@ -60,7 +60,6 @@ class Episode {
   int step() const { return step_; }
   const EpisodeConfig& config() const { return config_; }
   const PlantState& state() const { return x_; }
-  const AirframeModel& model() const { return model_; }
 
  private:
   double AzTarget() const;
