@@ -31,11 +31,10 @@ absl::Status Exhausted(const std::string& message) {
   return absl::ResourceExhaustedError(message);
 }
 
+// "<list>[<i>].<member>", e.g. "steps[3].episode_id".
 std::string Field(const char* list, int i, const char* member) {
-  std::string s = list;
-  s += '[';
-  s += std::to_string(i);
-  s += "].";
+  std::string s = protocol::ItemPath(list, i);
+  s += '.';
   s += member;
   return s;
 }
