@@ -11,6 +11,8 @@
 #include <numbers>
 #include <vector>
 
+#include "server/protocol/episode_options.h"
+#include "server/protocol/episode_result.h"
 #include "tests/env/env_test_util.h"
 
 namespace aeropilot::env::testing {
@@ -160,8 +162,9 @@ TEST(EnvDivergence, ServerDecidesAsTheTrainersRuleDidForOtherSettings) {
 }
 
 // The same options over unary Reset/Step and over a Session stream give the
-// same episode, and the server's terminated step ends it (FAILED_PRECONDITION
-// on the next step, like any ended episode).
+// same episode, result by result what the sim decides in process, and the
+// server's terminated step ends it (FAILED_PRECONDITION on the next step,
+// like any ended episode).
 TEST(EnvDivergence, OptionsOverUnaryAndSessionAgree) {
   TestServer t;
   SessionClient session(t.stub());
@@ -174,6 +177,10 @@ TEST(EnvDivergence, OptionsOverUnaryAndSessionAgree) {
   ExpectSameResult(unary_reset.episodes(0), stream_reset.reset().episodes(0));
   EXPECT_EQ(unary_reset.episodes(0).options().SerializeAsString(),
             stream_reset.reset().episodes(0).options().SerializeAsString());
+  const auto converted = protocol::ToEpisodeRequest(o);
+  ASSERT_TRUE(converted.ok()) << converted.status();
+  sim::Episode local;
+  local.Reset(sim::ResolveEpisodeConfig(*converted, 0));
   const std::vector<double> bad = {1.2, 0.01, 5, 0.25};
   int steps = 0;
   for (bool done = false; !done; ++steps) {
@@ -181,6 +188,9 @@ TEST(EnvDivergence, OptionsOverUnaryAndSessionAgree) {
     const v1::SessionResponse b = session.Step(StepAll({stream_id}, bad));
     ASSERT_TRUE(b.has_step()) << b.error().message();
     ExpectSameResult(a.results(0), b.step().results(0));
+    v1::EpisodeResult want;
+    protocol::FillResult(unary[0], local, local.Step(bad), &want);
+    ExpectSameResult(a.results(0), want);
     done = a.results(0).terminated() || a.results(0).truncated();
     ASSERT_LT(steps, 200);
   }
