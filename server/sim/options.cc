@@ -73,7 +73,7 @@ absl::Status CheckInt(const char* name, const std::optional<int64_t>& v) {
 
 std::span<const OptionDef> EpisodeOptionDefs() { return kDefs; }
 
-const OptionDef* FindOptionDef(const std::string& name) {
+const OptionDef* FindOptionDef(std::string_view name) {
   for (const OptionDef& d : kDefs) {
     if (name == d.name) return &d;
   }

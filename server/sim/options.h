@@ -8,6 +8,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 
 #include "absl/status/status.h"
 #include "server/sim/episode_config.h"
@@ -26,7 +27,7 @@ struct OptionDef {
 // Every option, in EpisodeOptions field order.
 std::span<const OptionDef> EpisodeOptionDefs();
 // The definition named `name`; nullptr if none.
-const OptionDef* FindOptionDef(const std::string& name);
+const OptionDef* FindOptionDef(std::string_view name);
 
 // A request for an episode: unset fields take defaults (or are drawn).
 struct EpisodeRequest {
