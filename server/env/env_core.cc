@@ -13,7 +13,7 @@
 
 #include "server/env/convert.h"
 #include "server/sim/action_space.h"
-include "server/sim/options.h"
+#include "server/sim/options.h"
 #include "util/splitmix64.h"
 
 namespace aeropilot::env {

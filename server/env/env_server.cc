@@ -100,6 +100,10 @@ bool EnvServer::Start(std::string* error) {
   // port already taken fails to start instead of silently sharing the port.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(service_.get());
+  for (const ServiceFactory& make : service_factories_) {
+    added_services_.push_back(make(core_.get()));
+    builder.RegisterService(added_services_.back().get());
+  }
   const int max_bytes = static_cast<int>(config_.limits.max_message_bytes);
   builder.SetMaxReceiveMessageSize(max_bytes);
   builder.SetMaxSendMessageSize(max_bytes);

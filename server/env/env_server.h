@@ -5,8 +5,10 @@
 #pragma once
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <grpcpp/server.h>
 
@@ -36,6 +38,11 @@ class EnvServer {
   EnvServer(const EnvServer&) = delete;
   EnvServer& operator=(const EnvServer&) = delete;
 
+  // A further service on the same port over the same core (the dm_env_rpc
+  // transport); made and registered by Start, so call this before it.
+  using ServiceFactory = std::function<std::unique_ptr<grpc::Service>(EnvCore*)>;
+  void AddService(ServiceFactory factory) { service_factories_.push_back(std::move(factory)); }
+
   // Binds and starts serving; on failure returns false with `error` set.
   bool Start(std::string* error);
 
@@ -57,6 +64,8 @@ class EnvServer {
   EnvServerConfig config_;
   std::unique_ptr<EnvCore> core_;
   std::unique_ptr<EnvServiceImpl> service_;
+  std::vector<ServiceFactory> service_factories_;
+  std::vector<std::unique_ptr<grpc::Service>> added_services_;
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   std::string bound_address_;

@@ -1,5 +1,6 @@
 // aeropilot-env-server: hosts many concurrent airframe episodes behind the
-// aeropilot.v1.EnvService gRPC API (plus grpc.health.v1 and reflection).
+// aeropilot.v1.EnvService gRPC API (plus grpc.health.v1 and reflection, and
+// DeepMind's dm_env_rpc.v1.Environment when built with it).
 //
 //   aeropilot-env-server --address 127.0.0.1:0
 // prints "listening on 127.0.0.1:PORT" on stdout once it serves; logs go to
@@ -20,6 +21,9 @@
 #include "rpc/security_flags.h"
 #include "rpc/shutdown_flags.h"
 #include "server/env/env_server.h"
+#ifdef AEROPILOT_WITH_DM_ENV_RPC
+#include "server/dm_env_rpc/environment_service.h"
+#endif
 
 int main(int argc, char** argv) {
   using aeropilot::env::EnvServerConfig;
@@ -81,6 +85,9 @@ int main(int argc, char** argv) {
 
   aeropilot::env::ConfigureProcess();
   aeropilot::env::EnvServer server(config);
+#ifdef AEROPILOT_WITH_DM_ENV_RPC
+  server.AddService(aeropilot::dm_env_rpc::MakeEnvironmentService);
+#endif
   std::string error;
   if (!server.Start(&error)) {
     spdlog::critical("{}", error);

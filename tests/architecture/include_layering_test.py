@@ -23,6 +23,9 @@ LAYERS = {
     "rpc": [],
     "server/protocol": ["server/sim"],
     "server/env": ["server/sim", "server/protocol", "rpc"],
+    "server/dm_env_rpc": ["server/env", "server/sim", "server/protocol"],
+    # The env server's main registers the transports (EnvService, dm_env_rpc).
+    "server/env/main.cc": ["server/env", "server/dm_env_rpc", "rpc"],
     "server/eval": ["server/sim", "server/protocol", "nn", "rpc"],
     "trainer": ["nn", "rpc"],
     "tools/gainfit": ["server/sim"],
