@@ -13,12 +13,10 @@
 namespace aeropilot::dm_env_rpc {
 namespace {
 
-// The env core's answer as an absl::Status (gRPC and absl share the codes),
-// with `context` before the message.
-absl::Status FromCore(const grpc::Status& status, absl::string_view context) {
-  if (status.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
-                      absl::StrCat(context, status.error_message()));
+// The env core's answer with `context` before its message (the code kept).
+absl::Status FromCore(const absl::Status& status, absl::string_view context) {
+  if (status.ok()) return status;
+  return absl::Status(status.code(), absl::StrCat(context, status.message()));
 }
 
 absl::Status NotJoined(absl::string_view request) {

@@ -12,7 +12,8 @@
 #include <absl/strings/str_join.h>
 
 #include "server/dm_env_rpc/tensors.h"
-#include "server/env/convert.h"
+#include "server/protocol/episode_options.h"
+#include "server/protocol/field_status.h"
 #include "server/sim/options.h"
 
 namespace aeropilot::dm_env_rpc {
@@ -128,16 +129,16 @@ absl::StatusOr<v1::EpisodeOptions> MergeSettings(const v1::EpisodeOptions& base,
   for (const auto* entry : sorted) {
     if (absl::Status s = ApplySetting(entry->first, entry->second, &options); !s.ok()) return s;
   }
-  sim::EpisodeRequest request;
-  const std::string why = env::ToEpisodeRequest(options, "settings.", &request);
-  if (!why.empty()) return absl::InvalidArgumentError(why);
+  // Checked by the one conversion EnvService's Reset uses.
+  const absl::StatusOr<sim::EpisodeRequest> request = protocol::ToEpisodeRequest(options);
+  if (!request.ok()) return protocol::PrefixField("settings", request.status());
   return options;
 }
 
 sim::ActionMode ActionModeOf(const v1::EpisodeOptions& options) {
-  sim::EpisodeRequest request;
-  env::ToEpisodeRequest(options, "", &request);
-  return sim::ResolveEpisodeConfig(request, 0).action_mode;
+  const absl::StatusOr<sim::EpisodeRequest> request = protocol::ToEpisodeRequest(options);
+  return sim::ResolveEpisodeConfig(request.ok() ? *request : sim::EpisodeRequest{}, 0)
+      .action_mode;
 }
 
 }  // namespace aeropilot::dm_env_rpc

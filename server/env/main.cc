@@ -68,10 +68,8 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
 
   if (port >= 0) {
-    std::string host;
-    int ignored = 0;
-    if (aeropilot::env::ParseAddress(config.address, &host, &ignored)) {
-      config.address = host + ":" + std::to_string(port);
+    if (auto address = aeropilot::env::ParseAddress(config.address); address.ok()) {
+      config.address = address->host + ":" + std::to_string(port);
     }
   }
 
@@ -88,9 +86,8 @@ int main(int argc, char** argv) {
 #ifdef AEROPILOT_WITH_DM_ENV_RPC
   server.AddService(aeropilot::dm_env_rpc::MakeEnvironmentService);
 #endif
-  std::string error;
-  if (!server.Start(&error)) {
-    spdlog::critical("{}", error);
+  if (const absl::Status started = server.Start(); !started.ok()) {
+    spdlog::critical("{}", std::string(started.message()));
     return 1;
   }
   spdlog::info("aeropilot-env-server on {}: {} episodes max ({} per session), batch {}, "
