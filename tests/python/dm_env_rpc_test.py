@@ -367,8 +367,6 @@ def wait_for(predicate, timeout=5.0):
 
 
 def test_stream_end_frees_its_worlds_and_the_session_limit_applies(dm_target):
-    if not SERVER.exists():
-        pytest.skip(f"{SERVER} not built")
     proc = ServerProcess(["--max-episodes-per-session", "3"])
     try:
         channel = grpc.insecure_channel(proc.target)
@@ -382,5 +380,23 @@ def test_stream_end_frees_its_worlds_and_the_session_limit_applies(dm_target):
         assert "per-session limit of 3" in e.value.message
         channel.close()
         assert wait_for(lambda: live_episodes(proc.target) == 0), live_episodes(proc.target)
+    finally:
+        assert proc.stop() == 0, "".join(proc.output)
+
+
+def test_bearer_token_guards_the_transport(dm_target):
+    """The port's access control (docs/security.md) covers dm_env_rpc too."""
+    token = "dm-env-rpc-test-token-0123"
+    proc = ServerProcess(["--auth-token", token])
+    try:
+        for metadata in (None, [("authorization", f"Bearer {token}")]):
+            with grpc.insecure_channel(proc.target) as channel:
+                conn = dm_connection.Connection(channel, metadata)
+                if metadata is None:
+                    with pytest.raises(grpc.RpcError) as e:
+                        conn.send(dm_env_rpc_pb2.CreateWorldRequest())
+                    assert e.value.code() == grpc.StatusCode.UNAUTHENTICATED
+                else:
+                    assert conn.send(dm_env_rpc_pb2.CreateWorldRequest()).world_name
     finally:
         assert proc.stop() == 0, "".join(proc.output)
