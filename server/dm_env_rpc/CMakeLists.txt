@@ -13,7 +13,8 @@ add_library(aeropilot_dm_env_rpc
   environment_service.cc)
 target_include_directories(aeropilot_dm_env_rpc PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(aeropilot_dm_env_rpc PUBLIC
-  aeropilot_env aeropilot_protocol aeropilot_dm_env_rpc_proto absl::status absl::statusor absl::strings spdlog::spdlog)
+  aeropilot_env aeropilot_protocol aeropilot_dm_env_rpc_proto
+  absl::status absl::statusor absl::strings spdlog::spdlog)
 
 target_link_libraries(aeropilot-env-server PRIVATE aeropilot_dm_env_rpc)
 target_compile_definitions(aeropilot-env-server PRIVATE AEROPILOT_WITH_DM_ENV_RPC)

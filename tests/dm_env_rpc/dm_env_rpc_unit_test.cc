@@ -173,7 +173,9 @@ class DmEnvRpcStream : public ::testing::Test {
     proto::EnvironmentRequest r;
     auto* step = r.mutable_step();
     const double gains[] = {1.2, 0.01, k_i, -0.25};
-    for (uint64_t uid = 1; uid <= 4; ++uid) (*step->mutable_actions())[uid] = PackDouble(gains[uid - 1]);
+    for (uint64_t uid = 1; uid <= 4; ++uid) {
+      (*step->mutable_actions())[uid] = PackDouble(gains[uid - 1]);
+    }
     step->add_requested_observations(1);
     step->add_requested_observations(4);
     const auto response = Send(r);

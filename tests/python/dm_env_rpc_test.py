@@ -197,8 +197,8 @@ def env_service_rewards(target, options, action, steps):
         episode_id = reset.episodes[0].episode_id
         rewards, observation = [], None
         for _ in range(steps):
-            result = stub.Step(env_pb2.StepRequest(steps=[
-                env_pb2.StepRequest.Item(episode_id=episode_id, action=action)]), timeout=10).results[0]
+            item = env_pb2.StepRequest.Item(episode_id=episode_id, action=action)
+            result = stub.Step(env_pb2.StepRequest(steps=[item]), timeout=10).results[0]
             rewards.append(result.reward)
             observation = list(result.observation)
         stub.Close(env_pb2.CloseRequest(episode_ids=[episode_id]), timeout=10)
