@@ -19,6 +19,7 @@ try:
     from dm_env_rpc.v1 import connection as dm_connection
     from dm_env_rpc.v1 import dm_env_adaptor
     from dm_env_rpc.v1 import dm_env_rpc_pb2
+    from dm_env_rpc.v1 import dm_env_rpc_pb2_grpc
     from dm_env_rpc.v1 import error
     from dm_env_rpc.v1 import tensor_utils
 except ImportError as missing:  # the build skips the transport without it too
@@ -325,6 +326,25 @@ def test_reset_settings_apply_to_later_sequences_but_keep_the_action_mode(connec
         connection.send(dm_env_rpc_pb2.ResetWorldRequest(world_name=world,
                                                          settings=pack({"mach0": 9.0})))
     assert e.value.code == INVALID_ARGUMENT and e.value.message.startswith("settings.mach0")
+
+
+def test_pipelined_requests_get_one_response_each_in_order(dm_target):
+    """Requests sent without waiting (dm_env_rpc allows it): answered in order, an error
+    in the middle answered in-band while the stream goes on."""
+    world = "world-unknown"
+    requests = [
+        dm_env_rpc_pb2.EnvironmentRequest(create_world=dm_env_rpc_pb2.CreateWorldRequest()),
+        dm_env_rpc_pb2.EnvironmentRequest(
+            join_world=dm_env_rpc_pb2.JoinWorldRequest(world_name=world)),
+        dm_env_rpc_pb2.EnvironmentRequest(step=dm_env_rpc_pb2.StepRequest()),
+        dm_env_rpc_pb2.EnvironmentRequest(leave_world=dm_env_rpc_pb2.LeaveWorldRequest()),
+        dm_env_rpc_pb2.EnvironmentRequest(
+            destroy_world=dm_env_rpc_pb2.DestroyWorldRequest(world_name=world)),
+    ]
+    with grpc.insecure_channel(dm_target) as channel:
+        stub = dm_env_rpc_pb2_grpc.EnvironmentStub(channel)
+        answers = [r.WhichOneof("payload") for r in stub.Process(iter(requests), timeout=10)]
+    assert answers == ["create_world", "error", "error", "leave_world", "error"]
 
 
 def test_protocol_state_errors(connection):
