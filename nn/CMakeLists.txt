@@ -1,5 +1,5 @@
 # aeropilot_nn: the networks, Adam, the checkpoint format and Policy (the actor
-# forward pass a checkpoint flies). Neutral: Eigen and JSON only, no gRPC, no
+# forward pass a checkpoint flies). Neutral: Eigen, JSON and absl::Status only, no gRPC, no
 # trainer, no sim; the trainer writes checkpoints with it, the eval server and
 # the tools read them.
 add_library(aeropilot_nn
@@ -10,5 +10,6 @@ add_library(aeropilot_nn
   observation_normaliser.cc
   policy.cc)
 target_include_directories(aeropilot_nn PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_nn PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(aeropilot_nn PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+                      absl::status absl::statusor)
 

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <stdexcept>
 
 namespace aeropilot::nn {
 
@@ -11,15 +10,16 @@ namespace {
 const char* const kGainNames[4] = {"K_DC", "K_A", "K_I", "K_g"};
 }
 
-ActionMap::ActionMap(std::vector<ActionDimension> dims) : dims_(std::move(dims)) {
-  for (size_t i = 0; i < dims_.size(); ++i) {
-    const auto& d = dims_[i];
+absl::StatusOr<ActionMap> ActionMap::Create(std::vector<ActionDimension> dims) {
+  for (size_t i = 0; i < dims.size(); ++i) {
+    const auto& d = dims[i];
     const std::string field = "action_map[" + std::to_string(i) + "] (" + d.name + ")";
     if (!std::isfinite(d.low) || !std::isfinite(d.high) || !(d.low < d.high))
-      throw std::invalid_argument(field + ": need finite low < high");
+      return absl::InvalidArgumentError(field + ": need finite low < high");
     if (d.scale == ActionScale::kLog && !(d.low * d.high > 0.0))
-      throw std::invalid_argument(field + ": a log scale needs nonzero bounds of one sign");
+      return absl::InvalidArgumentError(field + ": a log scale needs nonzero bounds of one sign");
   }
+  return ActionMap(std::move(dims));
 }
 
 ActionMap ActionMap::PaperGains() {
@@ -77,27 +77,31 @@ nlohmann::json ActionMap::ToJson() const {
   return dims;
 }
 
-ActionMap ActionMap::FromJson(const nlohmann::json& j) {
-  if (!j.is_array()) throw std::invalid_argument("action_map: expected a list of dimensions");
+absl::StatusOr<ActionMap> ActionMap::FromJson(const nlohmann::json& j) {
+  if (!j.is_array()) return absl::InvalidArgumentError("action_map: expected a list of dimensions");
   std::vector<ActionDimension> dims;
   for (size_t i = 0; i < j.size(); ++i) {
     const std::string field = "action_map[" + std::to_string(i) + "]";
-    try {
-      ActionDimension d;
-      d.name = j[i].value("name", "");
-      d.low = j[i].at("low").get<double>();
-      d.high = j[i].at("high").get<double>();
-      const std::string scale = j[i].value("scale", "linear");
-      if (scale == "log") d.scale = ActionScale::kLog;
-      else if (scale != "linear") throw std::invalid_argument("scale '" + scale + "' is not linear|log");
-      dims.push_back(d);
-    } catch (const nlohmann::json::exception& e) {
-      throw std::invalid_argument(field + ": " + e.what());
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(field + ": " + e.what());
+    const nlohmann::json& e = j[i];
+    if (!e.is_object()) return absl::InvalidArgumentError(field + ": not an object");
+    ActionDimension d;
+    if (e.contains("name")) {
+      if (!e["name"].is_string()) return absl::InvalidArgumentError(field + ".name: not a string");
+      d.name = e["name"].get<std::string>();
     }
+    for (const char* bound : {"low", "high"}) {
+      if (!e.contains(bound) || !e[bound].is_number())
+        return absl::InvalidArgumentError(field + "." + bound + ": missing or not a number");
+    }
+    d.low = e["low"].get<double>();
+    d.high = e["high"].get<double>();
+    const nlohmann::json scale = e.value("scale", nlohmann::json("linear"));
+    if (scale == "log") d.scale = ActionScale::kLog;
+    else if (scale != "linear")
+      return absl::InvalidArgumentError(field + ".scale: " + scale.dump() + " is not linear|log");
+    dims.push_back(d);
   }
-  return ActionMap(std::move(dims));
+  return Create(std::move(dims));
 }
 
 }  // namespace aeropilot::nn

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include <absl/status/statusor.h>
 #include <nlohmann/json.hpp>
 
 namespace aeropilot::nn {
@@ -27,8 +28,8 @@ struct ActionDimension {
 class ActionMap {
  public:
   ActionMap() = default;
-  // Throws std::invalid_argument naming the dimension if its bounds are bad.
-  explicit ActionMap(std::vector<ActionDimension> dims);
+  // Fails (InvalidArgument, naming the dimension) if its bounds are bad.
+  static absl::StatusOr<ActionMap> Create(std::vector<ActionDimension> dims);
 
   // The paper's gains map: (K_DC, K_A, K_I, K_g) = tanh(z) * (3, 0.05, 100, 2).
   static ActionMap PaperGains();
@@ -47,10 +48,12 @@ class ActionMap {
   void Apply(std::span<const double> u, std::span<double> action) const;
 
   nlohmann::json ToJson() const;
-  // Throws std::invalid_argument naming the field on malformed input.
-  static ActionMap FromJson(const nlohmann::json& j);
+  // Fails (InvalidArgument, naming the field) on malformed input.
+  static absl::StatusOr<ActionMap> FromJson(const nlohmann::json& j);
 
  private:
+  explicit ActionMap(std::vector<ActionDimension> dims) : dims_(std::move(dims)) {}
+
   std::vector<ActionDimension> dims_;
 };
 

@@ -1,7 +1,8 @@
 #include "nn/mlp.h"
 
 #include <cmath>
-#include <stdexcept>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 
 namespace aeropilot::nn {
@@ -31,9 +32,11 @@ int64_t BasicParameters<Scalar>::Size() const {
 template <typename Scalar>
 BasicMlp<Scalar>::BasicMlp(std::vector<int> sizes, OutputActivation output)
     : sizes_(std::move(sizes)), output_(output) {
-  if (sizes_.size() < 2) throw std::invalid_argument("mlp: need at least input and output sizes");
-  for (int s : sizes_) {
-    if (s <= 0) throw std::invalid_argument("mlp: layer size " + std::to_string(s) + " <= 0");
+  bool valid = sizes_.size() >= 2;
+  for (int s : sizes_) valid = valid && s > 0;
+  if (!valid) {
+    std::fprintf(stderr, "nn::Mlp: sizes need at least input and output, all > 0\n");
+    std::abort();
   }
   for (int l = 0; l < num_layers(); ++l) {
     params_.weights.push_back(Matrix::Zero(sizes_[l + 1], sizes_[l]));

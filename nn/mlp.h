@@ -46,7 +46,8 @@ class BasicMlp {
   };
 
   BasicMlp() = default;
-  // sizes = (input, hidden..., output), at least two entries, all > 0.
+  // sizes = (input, hidden..., output), at least two entries, all > 0: a
+  // precondition (callers validate what they read; a violation aborts).
   // Parameters are zero until Initialise.
   BasicMlp(std::vector<int> sizes, OutputActivation output);
 

@@ -2,23 +2,24 @@
 
 #include <cmath>
 #include <numbers>
-#include <stdexcept>
 #include <string>
 
 namespace aeropilot::nn {
 
-ObservationNormaliser::ObservationNormaliser(std::vector<double> offset, std::vector<double> scale)
-    : offset_(std::move(offset)), scale_(std::move(scale)) {
-  if (offset_.size() != scale_.size())
-    throw std::invalid_argument("normalisation: offset has " + std::to_string(offset_.size()) +
-                                " entries, scale " + std::to_string(scale_.size()));
-  for (size_t i = 0; i < scale_.size(); ++i) {
-    if (!std::isfinite(scale_[i]) || scale_[i] <= 0.0)
-      throw std::invalid_argument("normalisation.scale[" + std::to_string(i) +
-                                  "]: must be finite and > 0");
-    if (!std::isfinite(offset_[i]))
-      throw std::invalid_argument("normalisation.offset[" + std::to_string(i) + "]: not finite");
+absl::StatusOr<ObservationNormaliser> ObservationNormaliser::Create(std::vector<double> offset,
+                                                                    std::vector<double> scale) {
+  if (offset.size() != scale.size())
+    return absl::InvalidArgumentError("normalisation: offset has " + std::to_string(offset.size()) +
+                                      " entries, scale " + std::to_string(scale.size()));
+  for (size_t i = 0; i < scale.size(); ++i) {
+    if (!std::isfinite(scale[i]) || scale[i] <= 0.0)
+      return absl::InvalidArgumentError("normalisation.scale[" + std::to_string(i) +
+                                        "]: must be finite and > 0");
+    if (!std::isfinite(offset[i]))
+      return absl::InvalidArgumentError("normalisation.offset[" + std::to_string(i) +
+                                        "]: not finite");
   }
+  return ObservationNormaliser(std::move(offset), std::move(scale));
 }
 
 ObservationNormaliser ObservationNormaliser::Identity(int n) {
@@ -33,13 +34,21 @@ nlohmann::json ObservationNormaliser::ToJson() const {
   return {{"offset", offset_}, {"scale", scale_}};
 }
 
-ObservationNormaliser ObservationNormaliser::FromJson(const nlohmann::json& j) {
-  try {
-    return ObservationNormaliser(j.at("offset").get<std::vector<double>>(),
-                                 j.at("scale").get<std::vector<double>>());
-  } catch (const nlohmann::json::exception& e) {
-    throw std::invalid_argument(std::string("normalisation: ") + e.what());
+absl::StatusOr<ObservationNormaliser> ObservationNormaliser::FromJson(const nlohmann::json& j) {
+  std::vector<double> parts[2];
+  const char* const names[2] = {"offset", "scale"};
+  for (int k = 0; k < 2; ++k) {
+    if (!j.is_object() || !j.contains(names[k]) || !j[names[k]].is_array())
+      return absl::InvalidArgumentError(std::string("normalisation.") + names[k] +
+                                        ": missing or not a list");
+    for (const auto& v : j[names[k]]) {
+      if (!v.is_number())
+        return absl::InvalidArgumentError(std::string("normalisation.") + names[k] +
+                                          ": not a list of numbers");
+      parts[k].push_back(v.get<double>());
+    }
   }
+  return Create(std::move(parts[0]), std::move(parts[1]));
 }
 
 }  // namespace aeropilot::nn

@@ -6,6 +6,7 @@
 #include <span>
 #include <vector>
 
+#include <absl/status/statusor.h>
 #include <nlohmann/json.hpp>
 
 namespace aeropilot::nn {
@@ -13,8 +14,10 @@ namespace aeropilot::nn {
 class ObservationNormaliser {
  public:
   ObservationNormaliser() = default;
-  // Throws std::invalid_argument if sizes differ or a scale is not finite and > 0.
-  ObservationNormaliser(std::vector<double> offset, std::vector<double> scale);
+  // Fails (InvalidArgument, naming the entry) if the sizes differ, a scale is
+  // not finite and > 0, or an offset is not finite.
+  static absl::StatusOr<ObservationNormaliser> Create(std::vector<double> offset,
+                                                      std::vector<double> scale);
 
   // Identity normalisation of `n` inputs.
   static ObservationNormaliser Identity(int n);
@@ -27,9 +30,12 @@ class ObservationNormaliser {
   const std::vector<double>& scale() const { return scale_; }
 
   nlohmann::json ToJson() const;
-  static ObservationNormaliser FromJson(const nlohmann::json& j);
+  static absl::StatusOr<ObservationNormaliser> FromJson(const nlohmann::json& j);
 
  private:
+  ObservationNormaliser(std::vector<double> offset, std::vector<double> scale)
+      : offset_(std::move(offset)), scale_(std::move(scale)) {}
+
   std::vector<double> offset_, scale_;
 };
 

@@ -1,64 +1,146 @@
 #include "nn/policy.h"
 
-#include <stdexcept>
+#include <cstdio>
+#include <cstdlib>
 
 namespace aeropilot::nn {
 
+namespace {
+
+absl::Status Bad(const std::string& what) {
+  return absl::InvalidArgumentError("checkpoint: " + what);
+}
+
+// The checkpoint's content version: absent is 1 (files written before the
+// field existed).
+absl::StatusOr<int> FormatVersion(const nlohmann::json& meta) {
+  if (!meta.contains("format_version")) return 1;
+  const nlohmann::json& v = meta["format_version"];
+  if (!v.is_number_integer()) return Bad("metadata.format_version: " + v.dump() + " is not an integer");
+  const int version = v.get<int>();
+  if (version < 1 || version > kCheckpointFormatVersion)
+    return Bad("metadata.format_version: " + std::to_string(version) +
+               " is not supported (this reader knows 1.." +
+               std::to_string(kCheckpointFormatVersion) + ")");
+  return version;
+}
+
+}  // namespace
+
+std::string_view ActionModeName(ActionMode mode) {
+  return mode == ActionMode::kFin ? "fin" : "gains";
+}
+
+std::optional<ActionMode> ParseActionMode(std::string_view name) {
+  if (name == "gains") return ActionMode::kGains;
+  if (name == "fin") return ActionMode::kFin;
+  return std::nullopt;
+}
+
 Policy::Policy(ObservationNormaliser normaliser, Mlp actor, ActionMap action_map,
-               std::string action_mode, nlohmann::json info)
+               ActionMode action_mode, int decision_interval, nlohmann::json info)
     : normaliser_(std::move(normaliser)),
       actor_(std::move(actor)),
       action_map_(std::move(action_map)),
-      action_mode_(std::move(action_mode)),
-      info_(std::move(info)) {
-  if (action_mode_ != "gains" && action_mode_ != "fin")
-    throw std::invalid_argument("policy.action_mode: '" + action_mode_ + "' is not gains|fin");
-  if (actor_.sizes().empty()) throw std::invalid_argument("policy.actor: empty network");
-  if (normaliser_.size() != actor_.input_size())
-    throw std::invalid_argument("policy.normalisation: " + std::to_string(normaliser_.size()) +
-                                " entries for an actor with " +
-                                std::to_string(actor_.input_size()) + " inputs");
-  if (action_map_.size() != actor_.output_size())
-    throw std::invalid_argument("policy.action_map: " + std::to_string(action_map_.size()) +
-                                " dimensions for an actor with " +
-                                std::to_string(actor_.output_size()) + " outputs");
-  if (actor_.output_activation() != OutputActivation::kTanh)
-    throw std::invalid_argument("policy.actor: the output activation must be tanh");
+      action_mode_(action_mode),
+      decision_interval_(decision_interval),
+      info_(std::move(info)) {}
+
+absl::StatusOr<Policy> Policy::Create(ObservationNormaliser normaliser, Mlp actor,
+                                      ActionMap action_map, ActionMode action_mode,
+                                      int decision_interval, nlohmann::json info) {
+  if (actor.sizes().empty()) return absl::InvalidArgumentError("policy.actor: empty network");
+  if (normaliser.size() != actor.input_size())
+    return absl::InvalidArgumentError(
+        "policy.normalisation: " + std::to_string(normaliser.size()) +
+        " entries for an actor with " + std::to_string(actor.input_size()) + " inputs");
+  if (action_map.size() != actor.output_size())
+    return absl::InvalidArgumentError(
+        "policy.action_map: " + std::to_string(action_map.size()) +
+        " dimensions for an actor with " + std::to_string(actor.output_size()) + " outputs");
+  if (actor.output_activation() != OutputActivation::kTanh)
+    return absl::InvalidArgumentError("policy.actor: the output activation must be tanh");
+  if (decision_interval < 1)
+    return absl::InvalidArgumentError("policy.decision_interval: " +
+                                      std::to_string(decision_interval) + " is not >= 1");
+  return Policy(std::move(normaliser), std::move(actor), std::move(action_map), action_mode,
+                decision_interval, std::move(info));
 }
 
-Policy Policy::FromArchive(const TensorArchive& archive) {
+absl::StatusOr<Policy> Policy::FromArchive(const TensorArchive& archive) {
   const nlohmann::json& meta = archive.metadata();
-  if (!meta.contains("policy")) throw std::runtime_error("checkpoint: no 'policy' metadata");
-  const nlohmann::json& p = meta.at("policy");
-  try {
-    const auto sizes = p.at("layers").get<std::vector<int>>();
-    if (p.value("hidden_activation", "relu") != "relu" ||
-        p.value("output_activation", "tanh") != "tanh")
-      throw std::runtime_error("checkpoint: only relu hidden / tanh output actors are supported");
-    Mlp actor(sizes, OutputActivation::kTanh);
-    archive.ReadParameters("actor/", &actor.params());
-    return Policy(ObservationNormaliser::FromJson(p.at("normalisation")), std::move(actor),
-                  ActionMap::FromJson(p.at("action_map")), p.at("action_mode").get<std::string>(),
-                  p.value("info", nlohmann::json::object()));
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(std::string("checkpoint: bad policy metadata: ") + e.what());
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(std::string("checkpoint: ") + e.what());
+  const absl::StatusOr<int> version = FormatVersion(meta);
+  if (!version.ok()) return version.status();
+  if (!meta.contains("policy") || !meta["policy"].is_object()) return Bad("no 'policy' metadata");
+  const nlohmann::json& p = meta["policy"];
+
+  if (!p.contains("layers") || !p["layers"].is_array() || p["layers"].size() < 2)
+    return Bad("policy.layers: missing or fewer than two sizes");
+  std::vector<int> sizes;
+  for (const auto& n : p["layers"]) {
+    if (!n.is_number_integer() || n.get<int64_t>() <= 0 || n.get<int64_t>() > (1 << 20))
+      return Bad("policy.layers: " + n.dump() + " is not a layer size");
+    sizes.push_back(n.get<int>());
   }
+  if (p.value("hidden_activation", nlohmann::json("relu")) != "relu" ||
+      p.value("output_activation", nlohmann::json("tanh")) != "tanh")
+    return Bad("only relu hidden / tanh output actors are supported");
+  if (!p.contains("action_mode") || !p["action_mode"].is_string())
+    return Bad("policy.action_mode: missing or not a string");
+  const std::optional<ActionMode> mode = ParseActionMode(p["action_mode"].get<std::string>());
+  if (!mode) return Bad("policy.action_mode: " + p["action_mode"].dump() + " is not gains|fin");
+
+  int interval = 1;
+  if (*version >= 2) {
+    if (!p.contains("decision_interval") || !p["decision_interval"].is_number_integer())
+      return Bad("policy.decision_interval: missing or not an integer (format_version 2)");
+    const int64_t n = p["decision_interval"].get<int64_t>();
+    if (n < 1 || n > 1000000)
+      return Bad("policy.decision_interval: " + std::to_string(n) + " is not >= 1");
+    interval = static_cast<int>(n);
+  }
+
+  if (!p.contains("normalisation")) return Bad("policy.normalisation: missing");
+  absl::StatusOr<ObservationNormaliser> normaliser = ObservationNormaliser::FromJson(p["normalisation"]);
+  if (!normaliser.ok()) return Bad("policy." + std::string(normaliser.status().message()));
+  if (!p.contains("action_map")) return Bad("policy.action_map: missing");
+  absl::StatusOr<ActionMap> map = ActionMap::FromJson(p["action_map"]);
+  if (!map.ok()) return Bad("policy." + std::string(map.status().message()));
+
+  Mlp actor(sizes, OutputActivation::kTanh);
+  if (absl::Status s = archive.ReadParameters("actor/", &actor.params()); !s.ok()) return s;
+  nlohmann::json info = p.value("info", nlohmann::json::object());
+  absl::StatusOr<Policy> policy = Create(*std::move(normaliser), std::move(actor), *std::move(map),
+                                         *mode, interval, std::move(info));
+  if (!policy.ok()) return Bad(std::string(policy.status().message()));
+  return policy;
 }
 
-Policy Policy::FromBytes(std::string_view bytes) { return FromArchive(TensorArchive::Parse(bytes)); }
+absl::StatusOr<Policy> Policy::FromBytes(std::string_view bytes) {
+  absl::StatusOr<TensorArchive> archive = TensorArchive::Parse(bytes);
+  if (!archive.ok()) return archive.status();
+  return FromArchive(*archive);
+}
 
-Policy Policy::Load(const std::string& path) { return FromBytes(ReadFileBytes(path)); }
+absl::StatusOr<Policy> Policy::Load(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+  if (!bytes.ok()) return bytes.status();
+  absl::StatusOr<Policy> policy = FromBytes(*bytes);
+  if (!policy.ok())
+    return absl::Status(policy.status().code(), path + ": " + std::string(policy.status().message()));
+  return policy;
+}
 
 void Policy::AddTo(TensorArchive* archive) const {
   archive->AddParameters("actor/", actor_.params());
+  archive->metadata()["format_version"] = kCheckpointFormatVersion;
   archive->metadata()["policy"] = {{"layers", actor_.sizes()},
                                    {"hidden_activation", "relu"},
                                    {"output_activation", "tanh"},
                                    {"normalisation", normaliser_.ToJson()},
                                    {"action_map", action_map_.ToJson()},
-                                   {"action_mode", action_mode_},
+                                   {"action_mode", ActionModeName(action_mode_)},
+                                   {"decision_interval", decision_interval_},
                                    {"info", info_}};
 }
 
@@ -69,12 +151,16 @@ std::string Policy::ToBytes() const {
   return archive.Serialize();
 }
 
-void Policy::Save(const std::string& path) const { WriteFileAtomically(path, ToBytes()); }
+absl::Status Policy::Save(const std::string& path) const {
+  return WriteFileAtomically(path, ToBytes());
+}
 
 Eigen::MatrixXf Policy::Squashed(const Eigen::MatrixXd& observations) const {
-  if (observations.rows() != observation_size())
-    throw std::invalid_argument("observation: expected " + std::to_string(observation_size()) +
-                                " values, got " + std::to_string(observations.rows()));
+  if (observations.rows() != observation_size()) {
+    std::fprintf(stderr, "nn::Policy: observation of %d values for an actor with %d inputs\n",
+                 static_cast<int>(observations.rows()), observation_size());
+    std::abort();
+  }
   MatrixF x(observations.rows(), observations.cols());
   for (int j = 0; j < observations.cols(); ++j)
     for (int i = 0; i < observations.rows(); ++i)

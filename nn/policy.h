@@ -1,6 +1,7 @@
 // A trained actor as a self-contained policy: observation normalisation, the
-// actor network (ReLU hidden layers, tanh output) and the action map, loaded
-// from a checkpoint file or its bytes (format: docs/checkpoint-format.md).
+// actor network (ReLU hidden layers, tanh output), the action map and the
+// decision interval, loaded from a checkpoint file or its bytes (format:
+// docs/checkpoint-format.md).
 //
 // Contract:
 //  - Act(raw observation) -> action in physical units. In gains mode the
@@ -10,19 +11,27 @@
 //    The checkpoint carries the normalisation and the map; callers pass
 //    exactly what the env server returns in EpisodeResult.observation and
 //    send the result back as StepRequest.Item.action.
+//  - decision_interval(): the control steps (0.01 s each) every action is
+//    held before the actor is asked again, as in training (>= 1). A
+//    checkpoint of format version 1, written before the field existed,
+//    loads as 1.
 //  - Computation is in float32 (as training); results match the numpy
 //    loader (client/python/aeropilot/policy.py) within 1e-5 relative.
-//  - Load/FromBytes throw std::runtime_error (or std::invalid_argument) with
-//    a message naming what is wrong; a Policy never exists half-built.
+//  - Create/Load/FromBytes/FromArchive fail with absl::InvalidArgumentError
+//    (or the file's errno status) whose message names what is wrong; a
+//    Policy never exists half-built. Nothing here throws.
 //  - A const Policy is safe to use from several threads at once.
 #pragma once
 
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
+#include <absl/status/status.h>
+#include <absl/status/statusor.h>
 #include <nlohmann/json.hpp>
 
 #include "nn/action_map.h"
@@ -33,35 +42,52 @@
 namespace aeropilot::nn {
 
 inline constexpr char kPolicyKind[] = "aeropilot.policy";
+// metadata["format_version"] written by this code. 1 (or absent): before the
+// decision interval was recorded; 2: metadata["policy"]["decision_interval"].
+inline constexpr int kCheckpointFormatVersion = 2;
+
+// What the actor outputs: the four gains of the fixed three-loop autopilot,
+// or the fin command directly.
+enum class ActionMode { kGains, kFin };
+// "gains" | "fin", as in the checkpoint and the configs.
+std::string_view ActionModeName(ActionMode mode);
+std::optional<ActionMode> ParseActionMode(std::string_view name);
 
 class Policy {
  public:
-  // `action_mode` is "gains" or "fin". Throws std::invalid_argument if the
-  // sizes of the parts disagree or the actor's output is not tanh.
-  Policy(ObservationNormaliser normaliser, Mlp actor, ActionMap action_map,
-         std::string action_mode, nlohmann::json info = nlohmann::json::object());
+  // Fails if the sizes of the parts disagree, the actor's output is not
+  // tanh or decision_interval < 1.
+  static absl::StatusOr<Policy> Create(ObservationNormaliser normaliser, Mlp actor,
+                                       ActionMap action_map, ActionMode action_mode,
+                                       int decision_interval,
+                                       nlohmann::json info = nlohmann::json::object());
 
-  static Policy Load(const std::string& path);
-  static Policy FromBytes(std::string_view bytes);
-  // From an archive holding "actor/w<l>", "actor/b<l>" and metadata["policy"].
-  static Policy FromArchive(const TensorArchive& archive);
+  static absl::StatusOr<Policy> Load(const std::string& path);
+  static absl::StatusOr<Policy> FromBytes(std::string_view bytes);
+  // From an archive holding "actor/w<l>", "actor/b<l>", metadata["policy"]
+  // and (version 2) metadata["format_version"].
+  static absl::StatusOr<Policy> FromArchive(const TensorArchive& archive);
 
+  // A checkpoint of kind kPolicyKind.
   std::string ToBytes() const;
-  void Save(const std::string& path) const;  // atomic (tmp + fsync + rename)
-  // Adds the actor tensors and metadata["policy"] to `archive`.
+  absl::Status Save(const std::string& path) const;  // atomic (tmp + fsync + rename)
+  // Adds the actor tensors, metadata["policy"] and metadata["format_version"]
+  // to `archive`.
   void AddTo(TensorArchive* archive) const;
 
-  // One raw observation -> physical action. Throws std::invalid_argument if
-  // the observation has the wrong length.
+  // One raw observation -> physical action. Precondition:
+  // observation.size() == observation_size() (a violation aborts: callers
+  // pass what the env server or sim produced for this policy's mode).
   std::vector<double> Act(std::span<const double> observation) const;
   // Batch form: observations (observation_size x n) -> actions (action_size x n).
   Eigen::MatrixXd ActBatch(const Eigen::MatrixXd& observations) const;
-  // The actor's tanh output u in [-1, 1] for normalised inputs (training path).
+  // The actor's tanh output u in [-1, 1] for raw observations (columns).
   Eigen::MatrixXf Squashed(const Eigen::MatrixXd& observations) const;
 
   int observation_size() const { return actor_.input_size(); }
   int action_size() const { return actor_.output_size(); }
-  const std::string& action_mode() const { return action_mode_; }
+  ActionMode action_mode() const { return action_mode_; }
+  int decision_interval() const { return decision_interval_; }
   const ObservationNormaliser& normaliser() const { return normaliser_; }
   const ActionMap& action_map() const { return action_map_; }
   const Mlp& actor() const { return actor_; }
@@ -69,10 +95,14 @@ class Policy {
   const nlohmann::json& info() const { return info_; }
 
  private:
+  Policy(ObservationNormaliser normaliser, Mlp actor, ActionMap action_map,
+         ActionMode action_mode, int decision_interval, nlohmann::json info);
+
   ObservationNormaliser normaliser_;
   Mlp actor_;
   ActionMap action_map_;
-  std::string action_mode_;
+  ActionMode action_mode_;
+  int decision_interval_;
   nlohmann::json info_;
 };
 

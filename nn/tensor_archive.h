@@ -3,6 +3,11 @@
 // the raw little-endian tensor data. The header carries free-form metadata
 // and, per tensor, its name, dtype ("f32" or "f64"), shape and byte offset
 // into the data section. Matrices are stored row-major.
+//
+// Errors: every reader returns absl::InvalidArgumentError (malformed or
+// truncated bytes, a tensor missing or of another dtype or shape) or the
+// file's errno status, with a message naming the tensor, the field or the
+// path; nothing throws.
 #pragma once
 
 #include <cstdint>
@@ -11,6 +16,8 @@
 #include <string_view>
 #include <vector>
 
+#include <absl/status/status.h>
+#include <absl/status/statusor.h>
 #include <nlohmann/json.hpp>
 
 #include "nn/mlp.h"
@@ -18,6 +25,9 @@
 namespace aeropilot::nn {
 
 inline constexpr char kArchiveMagic[9] = "APCKPT01";
+// The container layout's version (header "version"); the contents' version
+// is metadata["format_version"] (nn/policy.h).
+inline constexpr int kContainerVersion = 1;
 
 class TensorArchive {
  public:
@@ -33,23 +43,26 @@ class TensorArchive {
   void AddParameters(const std::string& prefix, const Parameters& p);
 
   bool Has(const std::string& name) const { return tensors_.count(name) != 0; }
-  // The readers throw std::runtime_error naming the tensor if it is missing
-  // or has another dtype or shape.
-  std::vector<float> F32(const std::string& name, const std::vector<int64_t>& shape) const;
-  std::vector<double> F64(const std::string& name, const std::vector<int64_t>& shape) const;
-  MatrixF Matrix(const std::string& name, int64_t rows, int64_t cols) const;
-  VectorF Vector(const std::string& name, int64_t n) const;
-  // Reads into `p`, whose shapes must already be set.
-  void ReadParameters(const std::string& prefix, Parameters* p) const;
-  std::vector<int64_t> Shape(const std::string& name) const;
+  // The readers fail naming the tensor if it is missing or has another
+  // dtype or shape.
+  absl::StatusOr<std::vector<float>> F32(const std::string& name,
+                                         const std::vector<int64_t>& shape) const;
+  absl::StatusOr<std::vector<double>> F64(const std::string& name,
+                                          const std::vector<int64_t>& shape) const;
+  absl::StatusOr<MatrixF> Matrix(const std::string& name, int64_t rows, int64_t cols) const;
+  absl::StatusOr<VectorF> Vector(const std::string& name, int64_t n) const;
+  // Reads into `p`, whose shapes must already be set; `p` is unchanged on error.
+  absl::Status ReadParameters(const std::string& prefix, Parameters* p) const;
+  absl::StatusOr<std::vector<int64_t>> Shape(const std::string& name) const;
 
   std::string Serialize() const;
-  // Throws std::runtime_error with the reason on a malformed buffer.
-  static TensorArchive Parse(std::string_view bytes);
+  // Fails with the reason on a malformed or truncated buffer.
+  static absl::StatusOr<TensorArchive> Parse(std::string_view bytes);
 
   // Writes atomically: a temporary file beside `path`, fsync, rename.
-  void Save(const std::string& path) const;
-  static TensorArchive Load(const std::string& path);
+  absl::Status Save(const std::string& path) const;
+  // Parse of a file; the message starts with the path.
+  static absl::StatusOr<TensorArchive> Load(const std::string& path);
 
  private:
   struct Tensor {
@@ -57,18 +70,18 @@ class TensorArchive {
     std::vector<int64_t> shape;
     std::string bytes;
   };
-  const Tensor& Get(const std::string& name, const std::string& dtype,
-                    const std::vector<int64_t>& shape) const;
+  absl::StatusOr<const Tensor*> Get(const std::string& name, const std::string& dtype,
+                                    const std::vector<int64_t>& shape) const;
   nlohmann::json metadata_ = nlohmann::json::object();
   std::map<std::string, Tensor> tensors_;
 };
 
-// Reads a whole file; throws std::runtime_error naming the path on failure.
-std::string ReadFileBytes(const std::string& path);
+// Reads a whole file; fails with the errno status naming the path.
+absl::StatusOr<std::string> ReadFileBytes(const std::string& path);
 // What WriteFileAtomically appends to `path` for its temporary file; one left
 // behind is a write a crash interrupted, safe to delete.
 inline constexpr char kTemporaryFileSuffix[] = ".tmp";
-// tmp file + fsync + rename + fsync of the directory; throws on failure.
-void WriteFileAtomically(const std::string& path, std::string_view bytes);
+// tmp file + fsync + rename + fsync of the directory.
+absl::Status WriteFileAtomically(const std::string& path, std::string_view bytes);
 
 }  // namespace aeropilot::nn

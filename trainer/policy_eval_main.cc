@@ -63,8 +63,11 @@ int main(int argc, char** argv) {
   std::vector<double> gains;
   try {
     if (!policy_path.empty()) {
-      policy.emplace(nn::Policy::Load(policy_path));
-      if (policy->action_mode() != "gains") throw std::runtime_error("--policy: only gains-mode policies");
+      absl::StatusOr<nn::Policy> loaded = nn::Policy::Load(policy_path);
+      if (!loaded.ok()) throw std::runtime_error(std::string(loaded.status().message()));
+      policy.emplace(*std::move(loaded));
+      if (policy->action_mode() != nn::ActionMode::kGains)
+        throw std::runtime_error("--policy: only gains-mode policies");
     } else if (!gains_text.empty()) {
       std::stringstream s(gains_text);
       for (std::string x; std::getline(s, x, ',');) gains.push_back(std::stod(x));

@@ -34,6 +34,10 @@ using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 std::atomic<bool> g_stop{false};
 
+void Check(const absl::Status& s) {
+  if (!s.ok()) throw std::runtime_error(std::string(s.message()));
+}
+
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
@@ -122,8 +126,12 @@ class Run {
     }
     return s;
   }
-  nn::Policy CurrentPolicy(nlohmann::json info) const {
-    return nn::Policy(normaliser_, agent_.actor(), map_, c_.env.action_mode, std::move(info));
+  nn::Policy CurrentPolicy(nlohmann::json info) const { return PolicyOf(agent_.actor(), std::move(info)); }
+  nn::Policy PolicyOf(nn::Mlp actor, nlohmann::json info) const {
+    return nn::Policy::Create(normaliser_, std::move(actor), map_,
+                              c_.env.action_mode == "fin" ? nn::ActionMode::kFin : nn::ActionMode::kGains,
+                              c_.action_repeat, std::move(info))
+        .value();
   }
 
   void ConnectAll();
@@ -335,12 +343,12 @@ void Run::Finish(Slot& s, bool diverged) {
     best_info_ = {{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
                   {"episode", completed_}, {"return", s.ret}, {"which", "best"}};
     best_params_ = agent_.actor().params();
-    CurrentPolicy(best_info_).Save((fs::path(o_.out_dir) / "best_actor.apck").string());
+    Check(CurrentPolicy(best_info_).Save((fs::path(o_.out_dir) / "best_actor.apck").string()));
   }
   if (completed_ % c_.snapshot_every == 0)
-    CurrentPolicy({{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
+    Check(CurrentPolicy({{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
                    {"episode", completed_}, {"which", "snapshot"}})
-        .Save((fs::path(o_.out_dir) / "actors" / ("actor_" + std::to_string(completed_) + ".apck")).string());
+        .Save((fs::path(o_.out_dir) / "actors" / ("actor_" + std::to_string(completed_) + ".apck")).string()));
   if (completed_ % c_.checkpoint_every == 0) SaveState();
   Reserve(s);
 }
@@ -399,18 +407,20 @@ void Run::SaveState() {
       {"replay_saved", c_.save_replay}, {"config", ddpg::ConfigToYaml(c_)},
       {"best_info", best_info_}};
   SyncCsv();
-  archive.Save((fs::path(o_.out_dir) / "state.apck").string());
+  Check(archive.Save((fs::path(o_.out_dir) / "state.apck").string()));
   t_io_ += Seconds(t0, Clock::now());
 }
 
 void Run::LoadState() {
   const std::string path = (fs::path(o_.out_dir) / "state.apck").string();
-  const nn::TensorArchive archive = nn::TensorArchive::Load(path);
+  absl::StatusOr<nn::TensorArchive> loaded = nn::TensorArchive::Load(path);
+  if (!loaded.ok()) throw std::runtime_error(std::string(loaded.status().message()));
+  const nn::TensorArchive& archive = *loaded;
   if (archive.metadata().value("kind", "") != "aeropilot.trainer_state")
     throw std::runtime_error(path + ": not a trainer state");
-  agent_.ReadFrom(archive);
+  Check(agent_.ReadFrom(archive));
   const nlohmann::json& st = archive.metadata().at("state");
-  if (st.value("replay_saved", false)) replay_.ReadFrom(archive);
+  if (st.value("replay_saved", false)) Check(replay_.ReadFrom(archive));
   completed_ = st.at("completed").get<int64_t>();
   next_index_ = st.at("next_index").get<int64_t>();
   env_steps_ = st.at("env_steps").get<int64_t>();
@@ -478,17 +488,16 @@ void Run::WriteSummary(const TrainResult& r) {
       {"time_s", {{"act", t_act_}, {"update", t_update_}, {"wait_env", t_wait_}, {"reset", t_reset_}, {"checkpoint_io", t_io_}}},
       {"final_sigma", CurrentSigma()},
   };
-  nn::WriteFileAtomically((fs::path(o_.out_dir) / "summary.json").string(), j.dump(2) + "\n");
+  Check(nn::WriteFileAtomically((fs::path(o_.out_dir) / "summary.json").string(), j.dump(2) + "\n"));
 }
 
 void Run::RestoreBestActor(const nn::TensorArchive& state) {
   if (best_episode_ < 0 || !state.Has("best_actor/w0")) return;  // none yet, or an older state
   nn::Mlp best = agent_.actor();
-  state.ReadParameters("best_actor/", &best.params());
+  Check(state.ReadParameters("best_actor/", &best.params()));
   best_params_ = best.params();
   best_info_ = state.metadata().at("state").value("best_info", nlohmann::json::object());
-  nn::Policy(normaliser_, std::move(best), map_, c_.env.action_mode, best_info_)
-      .Save((fs::path(o_.out_dir) / "best_actor.apck").string());
+  Check(PolicyOf(std::move(best), best_info_).Save((fs::path(o_.out_dir) / "best_actor.apck").string()));
 }
 
 void Run::OpenCsv(bool keep_rows) {
@@ -510,7 +519,7 @@ void Run::OpenCsv(bool keep_rows) {
     for (const auto& d : map_.dims()) header << ",mean_" << d.name;
     kept = header.str() + "\n";
   }
-  nn::WriteFileAtomically(path, kept);
+  Check(nn::WriteFileAtomically(path, kept));
   csv_.open(path, std::ios::app);
   if (!csv_) throw std::runtime_error("cannot append to '" + path + "'");
 }
@@ -543,7 +552,7 @@ TrainResult Run::Execute() {
   // best_actor.apck on disk belongs to episodes this run does not count.
   if (best_episode_ < 0) fs::remove(fs::path(o_.out_dir) / "best_actor.apck");
   OpenCsv(o_.resume && have_state);
-  nn::WriteFileAtomically((fs::path(o_.out_dir) / "config.yaml").string(), ddpg::ConfigToYaml(c_));
+  Check(nn::WriteFileAtomically((fs::path(o_.out_dir) / "config.yaml").string(), ddpg::ConfigToYaml(c_)));
   ConnectAll();
   start_ = Clock::now();
   TrainResult result;
@@ -712,9 +721,9 @@ TrainResult Run::Execute() {
   }
   for (auto& w : workers_) w.session->Close();
   Progress(true);
-  CurrentPolicy({{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
+  Check(CurrentPolicy({{"trainer", "aeropilot-train"}, {"config", c_.name}, {"seed", c_.seed},
                  {"episode", completed_}, {"which", "final"}})
-      .Save((fs::path(o_.out_dir) / "final_actor.apck").string());
+      .Save((fs::path(o_.out_dir) / "final_actor.apck").string()));
   SaveState();
   if (result.reason == StopReason::kCompleted) result.message = "completed " + std::to_string(completed_) + " episodes";
   result.episodes = static_cast<int>(completed_);

@@ -110,7 +110,7 @@ TEST(Agent, ArchiveRoundTripRestoresEverything) {
   }
   nn::TensorArchive archive;
   a.AddTo(&archive);
-  b.ReadFrom(nn::TensorArchive::Parse(archive.Serialize()));
+  ASSERT_TRUE(b.ReadFrom(nn::TensorArchive::Parse(archive.Serialize()).value()).ok());
   EXPECT_EQ(b.updates(), 5);
   // Same state: the next update produces the same networks.
   replay.Sample(64, rng, &batch);

@@ -84,7 +84,7 @@ int64_t CheckDisk(const fs::path& dir, int round) {
     if (!fs::exists(d)) continue;
     for (const auto& e : fs::directory_iterator(d)) {
       if (e.path().extension() == ".apck") {
-        EXPECT_NO_THROW(nn::TensorArchive::Load(e.path().string())) << e.path();
+        EXPECT_TRUE(nn::TensorArchive::Load(e.path().string()).ok()) << e.path();
       }
     }
   }
@@ -92,7 +92,7 @@ int64_t CheckDisk(const fs::path& dir, int round) {
     EXPECT_NO_THROW(ddpg::ParseConfig(ddpg::LoadConfigFile((dir / "config.yaml").string())));
   }
   if (!fs::exists(dir / "state.apck")) return 0;
-  const nn::TensorArchive state = nn::TensorArchive::Load((dir / "state.apck").string());
+  const nn::TensorArchive state = nn::TensorArchive::Load((dir / "state.apck").string()).value();
   const int64_t completed = state.metadata()["state"]["completed"].get<int64_t>();
   const std::vector<std::string> rows = CompleteRows(dir / "episodes.csv");
   EXPECT_GE(static_cast<int64_t>(rows.size()), completed);
@@ -152,12 +152,12 @@ TEST(KillResume, SigkillAtRandomMomentsThenResumeCompletesTheRun) {
   ASSERT_EQ(static_cast<int>(rows.size()), kEpisodes);
   for (int i = 0; i < kEpisodes; ++i) EXPECT_EQ(EpisodeOf(rows[i]), i + 1) << "row " << i;
   // The best actor on disk is the summary's best, not one of an episode lost to a kill.
-  const nn::Policy best = nn::Policy::Load((dir / "best_actor.apck").string());
+  const nn::Policy best = nn::Policy::Load((dir / "best_actor.apck").string()).value();
   EXPECT_EQ(best.info()["episode"], summary["best_episode"]);
   EXPECT_DOUBLE_EQ(best.info()["return"].get<double>(), summary["best_return"].get<double>());
-  const nn::TensorArchive state = nn::TensorArchive::Load((dir / "state.apck").string());
+  const nn::TensorArchive state = nn::TensorArchive::Load((dir / "state.apck").string()).value();
   EXPECT_EQ(state.metadata()["state"]["completed"], kEpisodes);
-  EXPECT_NO_THROW(nn::Policy::Load((dir / "final_actor.apck").string()));
+  EXPECT_TRUE(nn::Policy::Load((dir / "final_actor.apck").string()).ok());
   for (const auto& e : fs::recursive_directory_iterator(dir))
     EXPECT_NE(e.path().extension(), ".tmp") << "left behind: " << e.path();
   fs::remove_all(dir);
@@ -182,7 +182,7 @@ TEST(KillResume, ResumeWithoutAStateStartsOver) {
   EXPECT_EQ(WEXITSTATUS(status), 0);
   EXPECT_EQ(CompleteRows(dir / "episodes.csv").size(), 12u);
   EXPECT_FALSE(fs::exists(dir / "state.apck.tmp"));
-  EXPECT_EQ(nn::TensorArchive::Load((dir / "state.apck").string()).metadata()["state"]["completed"], 12);
+  EXPECT_EQ(nn::TensorArchive::Load((dir / "state.apck").string()).value().metadata()["state"]["completed"], 12);
   fs::remove_all(dir);
 }
 

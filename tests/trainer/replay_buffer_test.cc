@@ -42,16 +42,16 @@ TEST(ReplayBuffer, ArchiveRoundTripKeepsInsertionOrder) {
   for (int i = 0; i < 5; ++i) AddNumbered(&b, i);  // holds 2, 3, 4
   nn::TensorArchive archive;
   b.AddTo(&archive);
-  const auto rewards = archive.F32("replay/reward", {3, 1});
+  const auto rewards = archive.F32("replay/reward", {3, 1}).value();
   EXPECT_EQ(rewards, (std::vector<float>{-2, -3, -4}));
-  nn::TensorArchive parsed = nn::TensorArchive::Parse(archive.Serialize());
+  nn::TensorArchive parsed = nn::TensorArchive::Parse(archive.Serialize()).value();
   ReplayBuffer c(3, 2, 3, 1);
-  c.ReadFrom(parsed);
+  ASSERT_TRUE(c.ReadFrom(parsed).ok());
   EXPECT_EQ(c.size(), 3);
   AddNumbered(&c, 5);  // must overwrite the oldest (2)
   nn::TensorArchive again;
   c.AddTo(&again);
-  EXPECT_EQ(again.F32("replay/reward", {3, 1}), (std::vector<float>{-3, -4, -5}));
+  EXPECT_EQ(again.F32("replay/reward", {3, 1}).value(), (std::vector<float>{-3, -4, -5}));
 }
 
 TEST(ReplayBuffer, RejectsAStateLargerThanTheCapacity) {
@@ -60,7 +60,7 @@ TEST(ReplayBuffer, RejectsAStateLargerThanTheCapacity) {
   nn::TensorArchive archive;
   b.AddTo(&archive);
   ReplayBuffer small(2, 2, 3, 1);
-  EXPECT_THROW(small.ReadFrom(archive), std::runtime_error);
+  EXPECT_NE(small.ReadFrom(archive).message().find("more than the capacity"), absl::string_view::npos);
 }
 
 }  // namespace

@@ -80,7 +80,7 @@ TEST(TrainIntegration, TrainsEndToEndAndWritesEveryOutput) {
   EXPECT_EQ(s["stop_reason"], "completed");
   EXPECT_GT(s["updates"].get<int>(), 0);
   // The checkpoints are loadable policies with the recipe's sign-aware map.
-  const nn::Policy best = nn::Policy::Load((dir / "best_actor.apck").string());
+  const nn::Policy best = nn::Policy::Load((dir / "best_actor.apck").string()).value();
   const auto a = best.Act(std::vector<double>{0.0, 3.0, 10000.0});
   EXPECT_GT(a[0], 0.0);
   EXPECT_LT(a[3], 0.0);
@@ -95,8 +95,8 @@ TEST(TrainIntegration, SameSeedSameLayoutSameResult) {
   const fs::path a = FreshDir("det_a"), b = FreshDir("det_b");
   Train(SmallConfig(8), Options({server.address()}, a));
   Train(SmallConfig(8), Options({server.address()}, b));
-  const nn::Policy pa = nn::Policy::Load((a / "final_actor.apck").string());
-  const nn::Policy pb = nn::Policy::Load((b / "final_actor.apck").string());
+  const nn::Policy pa = nn::Policy::Load((a / "final_actor.apck").string()).value();
+  const nn::Policy pb = nn::Policy::Load((b / "final_actor.apck").string()).value();
   EXPECT_TRUE(pa.actor().params().weights[1].isApprox(pb.actor().params().weights[1], 0.0f));
   EXPECT_EQ(Summary(a)["best_return"], Summary(b)["best_return"]);
   fs::remove_all(a);
@@ -109,7 +109,7 @@ TEST(TrainIntegration, ResumeContinuesFromTheSavedState) {
   const fs::path dir = FreshDir("resume");
   Train(SmallConfig(8), Options({server.address()}, dir));
   const nlohmann::json first = Summary(dir);
-  const nn::TensorArchive saved = nn::TensorArchive::Load((dir / "state.apck").string());
+  const nn::TensorArchive saved = nn::TensorArchive::Load((dir / "state.apck").string()).value();
   EXPECT_EQ(saved.metadata()["state"]["completed"], 8);
   const int updates_before = first["updates"].get<int>();
   const TrainResult r = Train(SmallConfig(16), Options({server.address()}, dir, true));
@@ -119,8 +119,8 @@ TEST(TrainIntegration, ResumeContinuesFromTheSavedState) {
   // Counters continue rather than restart, and the replay came back.
   EXPECT_GT(second["updates"].get<int>(), updates_before);
   EXPECT_GE(second["env_steps"].get<int>(), first["env_steps"].get<int>());
-  const nn::TensorArchive after = nn::TensorArchive::Load((dir / "state.apck").string());
-  EXPECT_GT(after.Shape("replay/reward")[0], saved.Shape("replay/reward")[0]);
+  const nn::TensorArchive after = nn::TensorArchive::Load((dir / "state.apck").string()).value();
+  EXPECT_GT(after.Shape("replay/reward").value()[0], saved.Shape("replay/reward").value()[0]);
   fs::remove_all(dir);
 }
 
@@ -138,7 +138,7 @@ TEST(TrainIntegration, StopsWithACheckpointWhenTheServerIsGone) {
   killer.join();
   EXPECT_EQ(r.reason, StopReason::kServerLost);
   EXPECT_NE(r.message.find("no env server answered"), std::string::npos);
-  EXPECT_NO_THROW(nn::Policy::Load((dir / "final_actor.apck").string()));
+  EXPECT_TRUE(nn::Policy::Load((dir / "final_actor.apck").string()).ok());
   EXPECT_EQ(Summary(dir)["stop_reason"], "server_lost");
   fs::remove_all(dir);
 }

@@ -139,24 +139,40 @@ void Agent::AddTo(nn::TensorArchive* archive) const {
   m["rng"] = RngState();
 }
 
-void Agent::ReadFrom(const nn::TensorArchive& archive) {
-  archive.ReadParameters("actor/", &actor_.params());
-  archive.ReadParameters("target_actor/", &target_actor_.params());
-  archive.ReadParameters("adam_actor/m/", &actor_opt_.first_moment());
-  archive.ReadParameters("adam_actor/v/", &actor_opt_.second_moment());
+absl::Status Agent::ReadFrom(const nn::TensorArchive& archive) {
+  auto read = [&](const std::string& prefix, nn::Parameters* p) {
+    return archive.ReadParameters(prefix, p);
+  };
+  for (auto [prefix, params] : {std::pair{"actor/", &actor_.params()},
+                                {"target_actor/", &target_actor_.params()},
+                                {"adam_actor/m/", &actor_opt_.first_moment()},
+                                {"adam_actor/v/", &actor_opt_.second_moment()}})
+    if (absl::Status s = read(prefix, params); !s.ok()) return s;
   for (size_t k = 0; k < critics_.size(); ++k) {
     const std::string s = std::to_string(k);
-    archive.ReadParameters("critic" + s + "/", &critics_[k].params());
-    archive.ReadParameters("target_critic" + s + "/", &target_critics_[k].params());
-    archive.ReadParameters("adam_critic" + s + "/m/", &critic_opts_[k].first_moment());
-    archive.ReadParameters("adam_critic" + s + "/v/", &critic_opts_[k].second_moment());
+    for (auto [prefix, params] : {std::pair{"critic" + s + "/", &critics_[k].params()},
+                                  {"target_critic" + s + "/", &target_critics_[k].params()},
+                                  {"adam_critic" + s + "/m/", &critic_opts_[k].first_moment()},
+                                  {"adam_critic" + s + "/v/", &critic_opts_[k].second_moment()}})
+      if (absl::Status st = read(prefix, params); !st.ok()) return st;
   }
-  const nlohmann::json& m = archive.metadata().at("agent");
-  updates_ = m.at("updates").get<int64_t>();
-  actor_opt_.set_step_count(m.at("adam_actor_steps").get<int64_t>());
-  for (size_t k = 0; k < critic_opts_.size(); ++k)
-    critic_opts_[k].set_step_count(m.at("adam_critic_steps").at(k).get<int64_t>());
-  SetRngState(m.at("rng").get<std::string>());
+  const nlohmann::json& meta = archive.metadata();
+  const nlohmann::json m = meta.contains("agent") ? meta["agent"] : nlohmann::json();
+  const nlohmann::json steps = m.is_object() ? m.value("adam_critic_steps", nlohmann::json()) : nlohmann::json();
+  if (!m.is_object() || !m.value("updates", nlohmann::json()).is_number_integer() ||
+      !m.value("adam_actor_steps", nlohmann::json()).is_number_integer() || !steps.is_array() ||
+      steps.size() != critic_opts_.size() || !m.value("rng", nlohmann::json()).is_string())
+    return absl::InvalidArgumentError(
+        "checkpoint: metadata.agent: missing or incomplete (updates, adam_actor_steps, "
+        "adam_critic_steps, rng)");
+  updates_ = m["updates"].get<int64_t>();
+  actor_opt_.set_step_count(m["adam_actor_steps"].get<int64_t>());
+  for (size_t k = 0; k < critic_opts_.size(); ++k) {
+    if (!steps[k].is_number_integer())
+      return absl::InvalidArgumentError("checkpoint: metadata.agent.adam_critic_steps: not integers");
+    critic_opts_[k].set_step_count(steps[k].get<int64_t>());
+  }
+  return SetRngState(m["rng"].get<std::string>());
 }
 
 std::string Agent::RngState() const {
@@ -165,11 +181,12 @@ std::string Agent::RngState() const {
   return s.str();
 }
 
-void Agent::SetRngState(const std::string& text) {
+absl::Status Agent::SetRngState(const std::string& text) {
   std::istringstream s(text);
   s >> rng_;
   normal_.reset();
-  if (!s) throw std::runtime_error("agent: bad generator state in checkpoint");
+  if (!s) return absl::InvalidArgumentError("checkpoint: metadata.agent.rng: not a generator state");
+  return absl::OkStatus();
 }
 
 }  // namespace aeropilot::ddpg

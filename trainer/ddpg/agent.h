@@ -61,9 +61,11 @@ class Agent {
 
   // Networks, targets, Adam moments and counters (docs/checkpoint-format.md).
   void AddTo(nn::TensorArchive* archive) const;
-  void ReadFrom(const nn::TensorArchive& archive);
+  // Fails naming the tensor or field when the archive does not hold this
+  // agent's networks (other sizes, a missing critic).
+  absl::Status ReadFrom(const nn::TensorArchive& archive);
   std::string RngState() const;
-  void SetRngState(const std::string& text);
+  absl::Status SetRngState(const std::string& text);
 
  private:
   void CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, UpdateStats* stats);

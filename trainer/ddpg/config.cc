@@ -228,7 +228,11 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
 }
 
 nn::ActionMap TrainerConfig::ActionMap() const {
-  if (action_map_name == "custom") return nn::ActionMap(action_map_custom);
+  if (action_map_name == "custom") {
+    absl::StatusOr<nn::ActionMap> map = nn::ActionMap::Create(action_map_custom);
+    if (!map.ok()) throw ConfigError(std::string(map.status().message()));
+    return *std::move(map);
+  }
   if (env.action_mode == "fin") {
     if (action_map_name == "sign_aware")
       throw ConfigError("action_map: sign_aware applies to the gains mode only");
@@ -250,7 +254,9 @@ nn::ObservationNormaliser TrainerConfig::Normaliser() const {
   }
   if (static_cast<int>(offset.size()) != n || static_cast<int>(scale.size()) != n)
     throw ConfigError("observation: offset and scale need " + std::to_string(n) + " values");
-  return nn::ObservationNormaliser(offset, scale);
+  absl::StatusOr<nn::ObservationNormaliser> normaliser = nn::ObservationNormaliser::Create(offset, scale);
+  if (!normaliser.ok()) throw ConfigError("observation: " + std::string(normaliser.status().message()));
+  return *std::move(normaliser);
 }
 
 int TrainerConfig::CriticObservationSize() const {

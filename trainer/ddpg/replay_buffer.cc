@@ -63,10 +63,12 @@ void AddOrdered(nn::TensorArchive* archive, const std::string& name, const Matri
   archive->AddF32(name, {size, m.rows()}, ordered.data());
 }
 
-void ReadOrdered(const nn::TensorArchive& archive, const std::string& name, MatrixF* m,
-                 int64_t size) {
-  const std::vector<float> data = archive.F32(name, {size, m->rows()});
-  m->leftCols(size) = Eigen::Map<const MatrixF>(data.data(), m->rows(), size);
+absl::Status ReadOrdered(const nn::TensorArchive& archive, const std::string& name, MatrixF* m,
+                         int64_t size) {
+  const absl::StatusOr<std::vector<float>> data = archive.F32(name, {size, m->rows()});
+  if (!data.ok()) return data.status();
+  m->leftCols(size) = Eigen::Map<const MatrixF>(data->data(), m->rows(), size);
+  return absl::OkStatus();
 }
 }  // namespace
 
@@ -81,20 +83,25 @@ void ReplayBuffer::AddTo(nn::TensorArchive* archive) const {
   AddOrdered(archive, "replay/done", done_, size_, oldest);
 }
 
-void ReplayBuffer::ReadFrom(const nn::TensorArchive& archive) {
-  const int64_t n = archive.Shape("replay/reward")[0];
-  if (n > capacity_)
-    throw std::runtime_error("checkpoint: replay holds " + std::to_string(n) +
-                             " transitions, more than the capacity " + std::to_string(capacity_));
-  ReadOrdered(archive, "replay/obs", &obs_, n);
-  ReadOrdered(archive, "replay/critic_obs", &critic_obs_, n);
-  ReadOrdered(archive, "replay/action", &action_, n);
-  ReadOrdered(archive, "replay/reward", &reward_, n);
-  ReadOrdered(archive, "replay/next_obs", &next_obs_, n);
-  ReadOrdered(archive, "replay/next_critic_obs", &next_critic_obs_, n);
-  ReadOrdered(archive, "replay/done", &done_, n);
+absl::Status ReplayBuffer::ReadFrom(const nn::TensorArchive& archive) {
+  const absl::StatusOr<std::vector<int64_t>> shape = archive.Shape("replay/reward");
+  if (!shape.ok()) return shape.status();
+  const int64_t n = shape->empty() ? -1 : (*shape)[0];
+  if (n < 0 || n > capacity_)
+    return absl::InvalidArgumentError("checkpoint: replay holds " + std::to_string(n) +
+                                      " transitions, more than the capacity " +
+                                      std::to_string(capacity_));
+  for (auto [name, m] : {std::pair{"replay/obs", &obs_},
+                         {"replay/critic_obs", &critic_obs_},
+                         {"replay/action", &action_},
+                         {"replay/reward", &reward_},
+                         {"replay/next_obs", &next_obs_},
+                         {"replay/next_critic_obs", &next_critic_obs_},
+                         {"replay/done", &done_}})
+    if (absl::Status s = ReadOrdered(archive, name, m, n); !s.ok()) return s;
   size_ = n;
   next_ = n % capacity_;
+  return absl::OkStatus();
 }
 
 }  // namespace aeropilot::ddpg

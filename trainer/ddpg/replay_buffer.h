@@ -36,8 +36,9 @@ class ReplayBuffer {
 
   // Stored transitions oldest first, as replay/* tensors (docs/checkpoint-format.md).
   void AddTo(nn::TensorArchive* archive) const;
-  // Restores from an archive written by AddTo; throws on shape mismatch.
-  void ReadFrom(const nn::TensorArchive& archive);
+  // Restores from an archive written by AddTo; fails naming the tensor on a
+  // shape mismatch (the buffer is then partly overwritten: discard it).
+  absl::Status ReadFrom(const nn::TensorArchive& archive);
 
  private:
   int64_t capacity_ = 0, size_ = 0, next_ = 0;
