@@ -44,24 +44,52 @@ PlantState ClosedLoopDerivative(const AirframeModel& model, const PlantState& x,
   return Derivative(model, x, u, Rates(model, x));
 }
 
-void Rk4Step(const AirframeModel& model, const ControlInput& u, double h, PlantState& x) {
-  PlantState k1 = ClosedLoopDerivative(model, x, u);
+namespace {
+
+// Classical RK4; input_at(c) is the control input at stage time t + c h.
+template <typename InputAt>
+void Rk4(const AirframeModel& model, const InputAt& input_at, double h, PlantState& x) {
+  PlantState k1 = ClosedLoopDerivative(model, x, input_at(0.0));
   PlantState tmp;
   for (int i = 0; i < kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k1[i];
-  PlantState k2 = ClosedLoopDerivative(model, tmp, u);
+  PlantState k2 = ClosedLoopDerivative(model, tmp, input_at(0.5));
   for (int i = 0; i < kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k2[i];
-  PlantState k3 = ClosedLoopDerivative(model, tmp, u);
+  PlantState k3 = ClosedLoopDerivative(model, tmp, input_at(0.5));
   for (int i = 0; i < kStateSize; ++i) tmp[i] = x[i] + h * k3[i];
-  PlantState k4 = ClosedLoopDerivative(model, tmp, u);
+  PlantState k4 = ClosedLoopDerivative(model, tmp, input_at(1.0));
   for (int i = 0; i < kStateSize; ++i) {
     x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
   }
+}
+
+}  // namespace
+
+void Rk4Step(const AirframeModel& model, const ControlInput& u, double h, PlantState& x) {
+  Rk4(model, [&](double) -> const ControlInput& { return u; }, h, x);
+}
+
+void Rk4Step(const AirframeModel& model, const ControlInput& u, double t, double h,
+             const FinOffsetAt& fin_offset_at, PlantState& x) {
+  ControlInput stage = u;
+  Rk4(model,
+      [&](double c) -> const ControlInput& {
+        stage.fin_offset = fin_offset_at(t + c * h);
+        return stage;
+      },
+      h, x);
 }
 
 void AdvanceClosedLoop(const AirframeModel& model, const ControlInput& u, double dt,
                        int substeps, PlantState& x) {
   const double h = dt / substeps;
   for (int i = 0; i < substeps; ++i) Rk4Step(model, u, h, x);
+}
+
+int GainsObservation(const PlantState& x, std::span<double> out) {
+  out[0] = x[kAlpha];
+  out[1] = x[kMach];
+  out[2] = x[kH];
+  return kGainsObservationSize;
 }
 
 }  // namespace aeropilot::sim

@@ -2,6 +2,9 @@
 // autopilot or a direct fin command), advanced by classical RK4.
 #pragma once
 
+#include <functional>
+#include <span>
+
 #include "server/sim/airframe.h"
 #include "server/sim/autopilot.h"
 #include "server/sim/plant_state.h"
@@ -34,5 +37,23 @@ void Rk4Step(const AirframeModel& model, const ControlInput& u, double h, PlantS
 // Advances x by dt in `substeps` equal RK4 steps (substeps >= 1).
 void AdvanceClosedLoop(const AirframeModel& model, const ControlInput& u, double dt,
                        int substeps, PlantState& x);
+
+// A fin offset that varies within a step, as a function of absolute time:
+// what a loop-breaking test feeds back (e.g. the delayed fin command of a
+// phase-margin trial, with u.loop_gain = 0).
+using FinOffsetAt = std::function<double(double t)>;
+
+// One classical RK4 step of size h from time t, the same scheme as Rk4Step,
+// with u.fin_offset replaced at each stage by fin_offset_at(stage time)
+// (t, t + h/2, t + h/2, t + h). With a constant fin_offset_at it equals
+// Rk4Step bit for bit.
+void Rk4Step(const AirframeModel& model, const ControlInput& u, double t, double h,
+             const FinOffsetAt& fin_offset_at, PlantState& x);
+
+// The gains-mode observation (alpha [rad], M, h [m]) of state x, the three
+// numbers a gain policy is queried with; Episode::Observe returns the same
+// in gains mode (tests/sim pins the two together). `out` holds >= 3.
+int GainsObservation(const PlantState& x, std::span<double> out);
+inline constexpr int kGainsObservationSize = 3;
 
 }  // namespace aeropilot::sim

@@ -3,6 +3,7 @@ aeropilot_test(sim_airframe_test SOURCES airframe_test.cc LIBS aeropilot_sim)
 aeropilot_test(sim_reference_filter_test SOURCES reference_filter_test.cc LIBS aeropilot_sim)
 aeropilot_test(sim_options_test SOURCES options_test.cc LIBS aeropilot_sim)
 aeropilot_test(sim_episode_test SOURCES episode_test.cc LIBS aeropilot_sim)
+aeropilot_test(sim_closed_loop_test SOURCES closed_loop_test.cc LIBS aeropilot_sim)
 aeropilot_test(sim_reference_trajectory_test SOURCES reference_trajectory_test.cc
   LIBS aeropilot_sim nlohmann_json::nlohmann_json)
 target_compile_definitions(sim_reference_trajectory_test PRIVATE
