@@ -22,7 +22,7 @@ const std::string kTable =
     std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv";
 
 std::shared_ptr<const GainPolicy> Baseline() {
-  static auto p = LoadBaselinePolicy(kTable);
+  static auto p = LoadBaselinePolicy(kTable).value();
   return p;
 }
 
@@ -38,7 +38,7 @@ void BM_Robustness1000InProcess(benchmark::State& state) {
   }
   std::vector<EpisodeRun> runs;
   for (auto _ : state) {
-    RunEpisodes(*Baseline(), configs, false, threads, nullptr, nullptr, &runs);
+    RunEpisodes(*Baseline(), configs, 1, false, threads, nullptr, nullptr, &runs);
     benchmark::DoNotOptimize(Summarise(runs));
   }
   state.counters["samples_per_s"] =

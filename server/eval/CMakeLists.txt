@@ -12,7 +12,8 @@ add_library(aeropilot_eval_core
   margins.cc
   batch.cc)
 target_include_directories(aeropilot_eval_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_eval_core PUBLIC aeropilot_sim Eigen3::Eigen Threads::Threads)
+target_link_libraries(aeropilot_eval_core PUBLIC
+  aeropilot_sim Eigen3::Eigen Threads::Threads absl::status absl::statusor)
 target_compile_definitions(aeropilot_eval_core PRIVATE
   AEROPILOT_BASELINE_TABLE="${CMAKE_CURRENT_SOURCE_DIR}/data/baseline_gains.csv")
 
@@ -20,7 +21,7 @@ target_compile_definitions(aeropilot_eval_core PRIVATE
 add_executable(aeropilot-baseline-table ${PROJECT_SOURCE_DIR}/tools/baseline/main.cc)
 target_link_libraries(aeropilot-baseline-table PRIVATE aeropilot_eval_core CLI11::CLI11)
 
-# Checkpoints (trainer/nn) and the protocol conversions.
+# Checkpoints (nn/) as gain policies; the protocol conversions and the service.
 add_library(aeropilot_eval_policy checkpoint_policy.cc)
 target_link_libraries(aeropilot_eval_policy PUBLIC aeropilot_eval_core aeropilot_nn)
 

@@ -43,11 +43,12 @@ size_t ParallelFor(size_t n, int threads, const std::atomic<bool>* stop,
 }
 
 bool RunEpisodes(const GainPolicy& policy, const std::vector<sim::EpisodeConfig>& configs,
-                 bool keep_trajectories, int threads, const std::atomic<bool>* stop,
-                 std::atomic<uint32_t>* done, std::vector<EpisodeRun>* runs) {
+                 int decision_interval, bool keep_trajectories, int threads,
+                 const std::atomic<bool>* stop, std::atomic<uint32_t>* done,
+                 std::vector<EpisodeRun>* runs) {
   runs->assign(configs.size(), EpisodeRun{});
   const size_t ran = ParallelFor(configs.size(), threads, stop, [&](size_t i) {
-    (*runs)[i] = RunEpisode(policy, configs[i], keep_trajectories);
+    (*runs)[i] = RunEpisode(policy, configs[i], decision_interval, keep_trajectories);
     if (done) done->fetch_add(1, std::memory_order_relaxed);
   });
   return ran == configs.size();
@@ -93,7 +94,7 @@ BatchSummary Summarise(const std::vector<EpisodeRun>& runs) {
   BatchSummary s;
   s.episodes = runs.size();
   if (runs.empty()) return s;
-  std::vector<double> ret, rise, over, under, settle, sse, pd, pdd;
+  std::vector<double> ret, rise, over, under, settle, sse, pd, pdd, fin;
   size_t stable = 0;
   for (const auto& r : runs) {
     const auto& m = r.metrics;
@@ -106,6 +107,7 @@ BatchSummary Summarise(const std::vector<EpisodeRun>& runs) {
     sse.push_back(m.step.steady_state_error_pct);
     pd.push_back(m.peak_abs_delta_rad);
     pdd.push_back(m.peak_abs_delta_dot_rad_s);
+    fin.push_back(m.step.final_error_pct);
   }
   s.fraction_stable = static_cast<double>(stable) / runs.size();
   s.metrics = {Stats("episode_return", ret, true),
@@ -115,7 +117,8 @@ BatchSummary Summarise(const std::vector<EpisodeRun>& runs) {
                Stats("settling_time_s", settle, false),
                Stats("steady_state_error_pct", sse, false),
                Stats("peak_abs_delta_rad", pd, false),
-               Stats("peak_abs_delta_dot_rad_s", pdd, false)};
+               Stats("peak_abs_delta_dot_rad_s", pdd, false),
+               Stats("final_error_pct", fin, false)};
   s.median_return = s.metrics[0].median;
   return s;
 }

@@ -27,11 +27,13 @@ sim::AeroScale DrawAeroScale(uint64_t seed, double uncertainty);
 size_t ParallelFor(size_t n, int threads, const std::atomic<bool>* stop,
                    const std::function<void(size_t)>& fn);
 
-// Runs every config; `done` (if given) counts finished episodes.
+// Runs every config, each decision of the policy held `decision_interval`
+// steps (RunEpisode); `done` (if given) counts finished episodes.
 // Returns false if stopped before the end.
 bool RunEpisodes(const GainPolicy& policy, const std::vector<sim::EpisodeConfig>& configs,
-                 bool keep_trajectories, int threads, const std::atomic<bool>* stop,
-                 std::atomic<uint32_t>* done, std::vector<EpisodeRun>* runs);
+                 int decision_interval, bool keep_trajectories, int threads,
+                 const std::atomic<bool>* stop, std::atomic<uint32_t>* done,
+                 std::vector<EpisodeRun>* runs);
 
 struct MetricStats {
   std::string metric;

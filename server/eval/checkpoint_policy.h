@@ -1,30 +1,38 @@
 // A trainer checkpoint (docs/checkpoint-format.md) as a GainPolicy: the
-// actor maps (alpha, M, h) to the gains. Fin-mode actors are refused (they
-// are not gain policies).
+// actor maps the gains-mode observation (alpha, M, h) to the gains, each
+// decision held for the checkpoint's own decision interval. Fin-mode actors
+// are refused (they are not gain policies).
 #pragma once
 
 #include <memory>
 #include <string>
 #include <string_view>
 
-#include "server/eval/gain_policy.h"
+#include "absl/status/statusor.h"
 #include "nn/policy.h"
+#include "server/eval/gain_policy.h"
 
 namespace aeropilot::eval {
 
 class CheckpointGainPolicy final : public GainPolicy {
  public:
-  // Throws std::invalid_argument (fin-mode or malformed actor) or
-  // std::runtime_error (unreadable file) with a message saying why.
-  static std::shared_ptr<const CheckpointGainPolicy> FromBytes(std::string_view bytes,
-                                                               std::string label);
-  static std::shared_ptr<const CheckpointGainPolicy> FromFile(const std::string& path);
+  // INVALID_ARGUMENT for a malformed or fin-mode actor, the loader's status
+  // for an unreadable file; the message says why.
+  static absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> FromBytes(
+      std::string_view bytes, std::string label);
+  static absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> FromFile(
+      const std::string& path);
 
-  sim::Gains GainsAt(double alpha, double mach, double h) const override;
+  sim::Gains GainsFor(std::span<const double> observation) const override;
+  int decision_interval() const override { return policy_.decision_interval(); }
   std::string Label() const override { return label_; }
 
  private:
-  CheckpointGainPolicy(nn::Policy policy, std::string label);
+  CheckpointGainPolicy(nn::Policy policy, std::string label)
+      : policy_(std::move(policy)), label_(std::move(label)) {}
+  static absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> FromPolicy(
+      absl::StatusOr<nn::Policy> policy, std::string label);
+
   nn::Policy policy_;
   std::string label_;
 };

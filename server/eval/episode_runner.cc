@@ -1,6 +1,7 @@
 #include "server/eval/episode_runner.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "server/eval/oscillation.h"
@@ -8,7 +9,7 @@
 namespace aeropilot::eval {
 
 EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config,
-                      bool keep_trajectory) {
+                      int decision_interval, bool keep_trajectory) {
   sim::Episode ep;
   ep.Reset(config);
   EpisodeRun run;
@@ -30,14 +31,16 @@ EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config
     run.metrics.peak_abs_delta_dot_rad_s =
         std::max(run.metrics.peak_abs_delta_dot_rad_s, std::abs(s.delta_dot));
     if (keep_trajectory) run.states.push_back(s);
-    return s;
   };
   record();
-  bool alpha_ok = true;
+  std::array<double, sim::kMaxObservationSize> obs{};
+  sim::Gains g;
   double ret = 0.0;
   while (!ep.done()) {
-    const sim::PlantState& x = ep.state();
-    const sim::Gains g = policy.GainsAt(x[sim::kAlpha], x[sim::kMach], x[sim::kH]);
+    if (ep.step() % decision_interval == 0) {
+      const int size = ep.Observe(obs);
+      g = policy.GainsFor(std::span<const double>(obs.data(), size));
+    }
     const auto a = g.ToArray();
     const sim::StepOutcome out = ep.Step(a);
     ret += out.reward;
@@ -46,8 +49,7 @@ EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config
       run.metrics.terminated = true;
       break;
     }
-    const sim::EpisodeSnapshot s = record();
-    if (!(std::abs(s.alpha) < kStableAlphaLimitRad)) alpha_ok = false;
+    record();
   }
   run.metrics.episode_return = ret;
   run.metrics.step = ComputeStepMetrics(t, az, config.command_mps2);
@@ -59,7 +61,7 @@ EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config
     o.amplitude_floor = kEpisodeOscillationFloor;
     o.min_half_cycles = 6;
     o.max_quiet_at_end_s = kEpisodeQuietAtEndS;
-    run.metrics.stable = alpha_ok && !AnalyseOscillation(t, dd, o).growing;
+    run.metrics.stable = !AnalyseOscillation(t, dd, o).growing;
   }
   return run;
 }

@@ -1,6 +1,7 @@
-// One evaluation episode: a policy flying sim::Episode (so the reward, the
-// reference filter and the initial state come from the same code path as
-// training), with its metrics and, on request, the trajectory.
+// One evaluation episode: a policy flying sim::Episode, so the reward, the
+// reference filter, the initial state, the observation and how the episode
+// ends (the config's divergence options) come from the same code path as
+// training; with its metrics and, on request, the trajectory.
 #pragma once
 
 #include <vector>
@@ -14,7 +15,7 @@ namespace aeropilot::eval {
 struct EpisodeMetricsResult {
   double episode_return = 0;
   bool stable = false;
-  bool terminated = false;
+  bool terminated = false;  // the sim ended the episode as diverged
   StepResponseMetrics step;
   double peak_abs_delta_rad = 0;
   double peak_abs_delta_dot_rad_s = 0;
@@ -26,15 +27,16 @@ struct EpisodeRun {
   std::vector<sim::Gains> gains;             // gains[k] held over step k (if kept)
 };
 
-// The stability verdict of an episode: the state stayed finite, |alpha|
-// stayed below 90 deg, and delta_dot carries no growing oscillation over the
-// second half of the episode (the test of margins.h: amplitudes below
-// 1e-2 rad/s ignored, the oscillation must last to the end).
-inline constexpr double kStableAlphaLimitRad = 1.5707963267948966;
+// The stability verdict of an episode: the sim did not terminate it, and
+// delta_dot carries no growing oscillation over the second half of the
+// episode (the test of margins.h: amplitudes below 1e-2 rad/s ignored, the
+// oscillation must last to the end).
 inline constexpr double kEpisodeOscillationFloor = 1e-2;
 inline constexpr double kEpisodeQuietAtEndS = 0.3;
 
+// The policy is asked at steps 0, N, 2N, ... (N = decision_interval >= 1)
+// with the episode's observation; its gains are held in between.
 EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config,
-                      bool keep_trajectory);
+                      int decision_interval, bool keep_trajectory);
 
 }  // namespace aeropilot::eval

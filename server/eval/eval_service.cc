@@ -4,9 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <optional>
 #include <sstream>
 #include <thread>
 
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "server/eval/request_convert.h"
 #include "server/sim/constants.h"
 #include "server/sim/options.h"
@@ -17,15 +20,13 @@ namespace {
 constexpr uint32_t kDefaultCount = 200;
 constexpr double kDefaultUncertainty = 0.4;
 
-grpc::Status Invalid(const std::string& msg) {
-  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, msg);
-}
+constexpr uint32_t kMaxDecisionInterval = 1000;
+
+absl::Status Invalid(const std::string& msg) { return absl::InvalidArgumentError(msg); }
 
 // A request over one of this server's configured budgets (as the env server's
 // batch limit): the same request may be fine on a server with other limits.
-grpc::Status OverLimit(const std::string& msg) {
-  return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, msg);
-}
+absl::Status OverLimit(const std::string& msg) { return absl::ResourceExhaustedError(msg); }
 
 bool DeadlinePassed(const grpc::ServerContext* ctx) {
   return ctx->deadline() != std::chrono::system_clock::time_point::max() &&
@@ -35,7 +36,7 @@ bool DeadlinePassed(const grpc::ServerContext* ctx) {
 // Runs `work` on its own thread; meanwhile streams Progress and watches for
 // cancellation and the deadline, raising `stop` for the work to see.
 template <typename Response>
-grpc::Status Supervise(grpc::ServerContext* ctx, grpc::ServerWriter<Response>* writer,
+absl::Status Supervise(grpc::ServerContext* ctx, grpc::ServerWriter<Response>* writer,
                        const std::string& stage, uint32_t total,
                        const std::function<void(const std::atomic<bool>&,
                                                 std::atomic<uint32_t>&)>& work) {
@@ -64,33 +65,113 @@ grpc::Status Supervise(grpc::ServerContext* ctx, grpc::ServerWriter<Response>* w
   future.get();
   if (stop || ctx->IsCancelled()) {
     if (deadline || DeadlinePassed(ctx)) {
-      return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
-                          stage + ": deadline exceeded after " + std::to_string(done.load()) +
-                              " of " + std::to_string(total));
+      return absl::DeadlineExceededError(stage + ": deadline exceeded after " +
+                                         std::to_string(done.load()) + " of " +
+                                         std::to_string(total));
     }
-    return grpc::Status(grpc::StatusCode::CANCELLED, stage + ": cancelled");
+    return absl::CancelledError(stage + ": cancelled");
   }
-  return grpc::Status::OK;
+  return absl::OkStatus();
 }
 
-std::string CheckRange(const std::string& field, double v, double lo, double hi) {
+absl::Status CheckRange(const std::string& field, double v, double lo, double hi) {
   std::ostringstream s;
   s.precision(10);
   if (!std::isfinite(v)) {
     s << field << ": must be finite, got " << v;
   } else if (v < lo || v > hi) {
     s << field << ": " << v << " is outside [" << lo << ", " << hi << "]";
+  } else {
+    return absl::OkStatus();
   }
-  return s.str();
+  return Invalid(s.str());
+}
+
+absl::StatusOr<std::shared_ptr<const GainPolicy>> PolicyFor(const v1::Policy& p,
+                                                            const EvalServiceOptions& options) {
+  std::string err;
+  auto policy = MakePolicy(p, options.baseline, options.allow_checkpoint_paths, &err);
+  if (!policy) return Invalid(err);
+  return policy;
+}
+
+// The request's decision interval, else the policy's own.
+absl::StatusOr<int> DecisionInterval(const v1::Policy& p, const GainPolicy& policy) {
+  if (!p.has_decision_interval()) return policy.decision_interval();
+  if (p.decision_interval() < 1 || p.decision_interval() > kMaxDecisionInterval) {
+    return Invalid("policy.decision_interval: " + std::to_string(p.decision_interval()) +
+                   " is outside [1, " + std::to_string(kMaxDecisionInterval) + "]");
+  }
+  return static_cast<int>(p.decision_interval());
+}
+
+// How the scenario's episodes end: its divergence options (over the
+// defaults'), validated and resolved by the sim; an unset alpha_limit_deg
+// is the evaluator's default.
+absl::Status ApplyDivergence(const v1::EpisodeOptions& scenario, const v1::EpisodeOptions* defaults,
+                             const std::string& prefix, sim::EpisodeConfig* config) {
+  auto pick = [&](bool (v1::EpisodeOptions::*has)() const,
+                  double (v1::EpisodeOptions::*get)() const) -> std::optional<double> {
+    if ((scenario.*has)()) return (scenario.*get)();
+    if (defaults && (defaults->*has)()) return (defaults->*get)();
+    return std::nullopt;
+  };
+  sim::EpisodeRequest r;
+  r.alpha_limit_deg = pick(&v1::EpisodeOptions::has_alpha_limit_deg,
+                           &v1::EpisodeOptions::alpha_limit_deg)
+                          .value_or(kDefaultAlphaLimitDeg);
+  r.reward_floor =
+      pick(&v1::EpisodeOptions::has_reward_floor, &v1::EpisodeOptions::reward_floor);
+  r.diverged_step_reward = pick(&v1::EpisodeOptions::has_diverged_step_reward,
+                                &v1::EpisodeOptions::diverged_step_reward);
+  const std::string err = sim::ValidateEpisodeRequest(r);
+  if (!err.empty()) return Invalid(prefix + "." + err);
+  const sim::EpisodeConfig resolved = sim::ResolveEpisodeConfig(r, config->seed);
+  config->alpha_limit_rad = resolved.alpha_limit_rad;
+  config->reward_floor = resolved.reward_floor;
+  config->diverged_step_reward = resolved.diverged_step_reward;
+  return absl::OkStatus();
+}
+
+absl::Status ResolveAll(const v1::EpisodeOptions& scenario, const v1::EpisodeOptions* defaults,
+                        uint64_t request_seed, uint64_t index, const std::string& prefix,
+                        sim::EpisodeConfig* config) {
+  const std::string err =
+      ResolveScenario(scenario, defaults, request_seed, index, prefix, config);
+  if (!err.empty()) return Invalid(err);
+  return ApplyDivergence(scenario, defaults, prefix, config);
 }
 
 }  // namespace
 
+grpc::Status ToGrpcStatus(const absl::Status& s) {
+  if (s.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
+}
+
 grpc::Status EvalServiceImpl::Evaluate(grpc::ServerContext* ctx, const v1::EvaluateRequest* req,
                                        grpc::ServerWriter<v1::EvaluateResponse>* writer) {
-  std::string err;
-  auto policy = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths, &err);
-  if (!policy) return Invalid(err);
+  return ToGrpcStatus(RunEvaluate(ctx, req, writer));
+}
+
+grpc::Status EvalServiceImpl::Robustness(grpc::ServerContext* ctx,
+                                         const v1::RobustnessRequest* req,
+                                         grpc::ServerWriter<v1::RobustnessResponse>* writer) {
+  return ToGrpcStatus(RunRobustness(ctx, req, writer));
+}
+
+grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::MarginsRequest* req,
+                                      grpc::ServerWriter<v1::MarginsResponse>* writer) {
+  return ToGrpcStatus(RunMargins(ctx, req, writer));
+}
+
+absl::Status EvalServiceImpl::RunEvaluate(grpc::ServerContext* ctx,
+                                          const v1::EvaluateRequest* req,
+                                          grpc::ServerWriter<v1::EvaluateResponse>* writer) const {
+  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy = PolicyFor(req->policy(), options_);
+  if (!policy.ok()) return policy.status();
+  absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
+  if (!interval.ok()) return interval.status();
   const bool explicit_scenarios = req->scenarios_size() > 0;
   if (explicit_scenarios && req->count() != 0 && req->count() != uint32_t(req->scenarios_size())) {
     return Invalid("count: give either scenarios or count (got " +
@@ -114,32 +195,38 @@ grpc::Status EvalServiceImpl::Evaluate(grpc::ServerContext* ctx, const v1::Evalu
     const auto& sc = explicit_scenarios ? req->scenarios(i) : empty;
     const std::string prefix =
         explicit_scenarios ? "scenarios[" + std::to_string(i) + "]" : "defaults";
-    err = ResolveScenario(sc, &req->defaults(), req->seed(), i, prefix, &configs[i]);
-    if (!err.empty()) return Invalid(err);
+    if (absl::Status st = ResolveAll(sc, &req->defaults(), req->seed(), i, prefix, &configs[i]);
+        !st.ok()) {
+      return st;
+    }
   }
   std::vector<EpisodeRun> runs;
-  const grpc::Status st =
+  const absl::Status st =
       Supervise(ctx, writer, "episodes", n, [&](const std::atomic<bool>& stop, auto& done) {
-        RunEpisodes(*policy, configs, traj, options_.threads_per_request, &stop, &done, &runs);
+        RunEpisodes(**policy, configs, *interval, traj, options_.threads_per_request, &stop, &done,
+                    &runs);
       });
   if (!st.ok()) return st;
   v1::EvaluateResponse resp;
   auto* res = resp.mutable_result();
-  res->set_policy_name(req->policy().name().empty() ? policy->Label() : req->policy().name());
+  res->set_policy_name(req->policy().name().empty() ? (*policy)->Label() : req->policy().name());
+  res->set_decision_interval(*interval);
+  res->set_default_alpha_limit_deg(kDefaultAlphaLimitDeg);
   FillSummary(Summarise(runs), res->mutable_summary());
   if (req->include_episodes() || traj) {
     for (uint32_t i = 0; i < n; ++i) FillEpisode(configs[i], runs[i], traj, res->add_episodes());
   }
   writer->Write(resp);
-  return grpc::Status::OK;
+  return absl::OkStatus();
 }
 
-grpc::Status EvalServiceImpl::Robustness(grpc::ServerContext* ctx,
-                                         const v1::RobustnessRequest* req,
-                                         grpc::ServerWriter<v1::RobustnessResponse>* writer) {
-  std::string err;
-  auto policy = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths, &err);
-  if (!policy) return Invalid(err);
+absl::Status EvalServiceImpl::RunRobustness(
+    grpc::ServerContext* ctx, const v1::RobustnessRequest* req,
+    grpc::ServerWriter<v1::RobustnessResponse>* writer) const {
+  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy = PolicyFor(req->policy(), options_);
+  if (!policy.ok()) return policy.status();
+  absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
+  if (!interval.ok()) return interval.status();
   const double u = req->has_uncertainty() ? req->uncertainty() : kDefaultUncertainty;
   if (!std::isfinite(u) || u < 0.0 || u >= 1.0) {
     return Invalid("uncertainty: " + std::to_string(u) + " is outside [0, 1)");
@@ -172,34 +259,41 @@ grpc::Status EvalServiceImpl::Robustness(grpc::ServerContext* ctx,
   std::vector<sim::EpisodeConfig> configs(n);
   for (uint32_t i = 0; i < n; ++i) {
     const size_t j = i % scenarios.size();
-    err = ResolveScenario(scenarios[j], nullptr, req->seed(), i,
-                          "scenarios[" + std::to_string(j) + "]", &configs[i]);
-    if (!err.empty()) return Invalid(err);
+    if (absl::Status st = ResolveAll(scenarios[j], nullptr, req->seed(), i,
+                                     "scenarios[" + std::to_string(j) + "]", &configs[i]);
+        !st.ok()) {
+      return st;
+    }
     configs[i].aero_scale = DrawAeroScale(SeedFor(~req->seed(), i), u);
   }
   std::vector<EpisodeRun> runs;
-  const grpc::Status st =
+  const absl::Status st =
       Supervise(ctx, writer, "samples", n, [&](const std::atomic<bool>& stop, auto& done) {
-        RunEpisodes(*policy, configs, traj, options_.threads_per_request, &stop, &done, &runs);
+        RunEpisodes(**policy, configs, *interval, traj, options_.threads_per_request, &stop, &done,
+                    &runs);
       });
   if (!st.ok()) return st;
   v1::RobustnessResponse resp;
   auto* res = resp.mutable_result();
-  res->set_policy_name(req->policy().name().empty() ? policy->Label() : req->policy().name());
+  res->set_policy_name(req->policy().name().empty() ? (*policy)->Label() : req->policy().name());
   res->set_uncertainty(u);
+  res->set_decision_interval(*interval);
+  res->set_default_alpha_limit_deg(kDefaultAlphaLimitDeg);
   FillSummary(Summarise(runs), res->mutable_summary());
   if (req->include_samples() || traj) {
     for (uint32_t i = 0; i < n; ++i) FillEpisode(configs[i], runs[i], traj, res->add_samples());
   }
   writer->Write(resp);
-  return grpc::Status::OK;
+  return absl::OkStatus();
 }
 
-grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::MarginsRequest* req,
-                                      grpc::ServerWriter<v1::MarginsResponse>* writer) {
-  std::string err;
-  auto policy = MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths, &err);
-  if (!policy) return Invalid(err);
+absl::Status EvalServiceImpl::RunMargins(grpc::ServerContext* ctx,
+                                         const v1::MarginsRequest* req,
+                                         grpc::ServerWriter<v1::MarginsResponse>* writer) const {
+  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy = PolicyFor(req->policy(), options_);
+  if (!policy.ok()) return policy.status();
+  absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
+  if (!interval.ok()) return interval.status();
   std::vector<double> heights(req->heights_m().begin(), req->heights_m().end());
   if (heights.empty()) heights = {6000.0, 8000.0, 10000.0};
   if (heights.size() > options_.max_heights) {
@@ -210,10 +304,14 @@ grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::Margin
   const sim::OptionDef* a_def = sim::FindOptionDef("alpha0_deg");
   const sim::OptionDef* c_def = sim::FindOptionDef("command_mps2");
   for (size_t i = 0; i < heights.size(); ++i) {
-    err = CheckRange("heights_m[" + std::to_string(i) + "]", heights[i], h_def->min, h_def->max);
-    if (!err.empty()) return Invalid(err);
+    if (absl::Status st = CheckRange("heights_m[" + std::to_string(i) + "]", heights[i],
+                                     h_def->min, h_def->max);
+        !st.ok()) {
+      return st;
+    }
   }
   MarginOptions o;
+  o.decision_interval = *interval;
   if (req->has_mach0()) o.mach0 = req->mach0();
   if (req->has_alpha0_deg()) o.alpha0_rad = req->alpha0_deg() * sim::kDegToRad;
   if (req->has_command_mps2()) o.command_mps2 = req->command_mps2();
@@ -224,25 +322,26 @@ grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::Margin
                  CheckRange("command_mps2", o.command_mps2, c_def->min, c_def->max),
                  CheckRange("duration_s", o.duration_s, 1.0, 20.0),
                  CheckRange("substeps", o.substeps, 1, 1000)}) {
-    if (!e.empty()) return Invalid(e);
+    if (!e.ok()) return e;
   }
   if (o.command_mps2 == 0.0) return Invalid("command_mps2: must be nonzero");
   std::vector<HeightMarginResult> results(heights.size());
-  const grpc::Status st = Supervise(
+  const absl::Status st = Supervise(
       ctx, writer, "heights", static_cast<uint32_t>(heights.size()),
       [&](const std::atomic<bool>& stop, auto& done) {
         ParallelFor(heights.size(), options_.threads_per_request, &stop, [&](size_t i) {
-          results[i] = ComputeMargins(*policy, heights[i], o, &stop);
+          results[i] = ComputeMargins(**policy, heights[i], o, &stop);
           done.fetch_add(1);
         });
       });
   if (!st.ok()) return st;
   v1::MarginsResponse resp;
   auto* res = resp.mutable_result();
-  res->set_policy_name(req->policy().name().empty() ? policy->Label() : req->policy().name());
+  res->set_policy_name(req->policy().name().empty() ? (*policy)->Label() : req->policy().name());
+  res->set_decision_interval(*interval);
   for (const auto& r : results) FillHeightMargins(r, req->include_responses(), res->add_heights());
   writer->Write(resp);
-  return grpc::Status::OK;
+  return absl::OkStatus();
 }
 
 }  // namespace aeropilot::eval

@@ -2,16 +2,26 @@
 // each call validates its request (INVALID_ARGUMENT naming the field), runs
 // the work on a few threads of its own while the handler streams Progress
 // every 100 ms, and stops the work when the client cancels or the deadline
-// passes (CANCELLED / DEADLINE_EXCEEDED).
+// passes (CANCELLED / DEADLINE_EXCEEDED). Each policy's decisions are held
+// for its own decision interval unless the request's Policy sets one.
 #pragma once
 
 #include <memory>
 #include <string>
 
+#include "absl/status/status.h"
 #include "aeropilot/v1/eval.grpc.pb.h"
 #include "server/eval/gain_policy.h"
 
 namespace aeropilot::eval {
+
+// |alpha| beyond this ends an evaluation episode as diverged when the
+// scenario sets no alpha_limit_deg (results echo it).
+inline constexpr double kDefaultAlphaLimitDeg = 90.0;
+
+// The service edge's one translation: absl and gRPC share the canonical
+// status codes, so the code maps one to one and the message is kept.
+grpc::Status ToGrpcStatus(const absl::Status& status);
 
 struct EvalServiceOptions {
   int threads_per_request = 2;
@@ -34,6 +44,13 @@ class EvalServiceImpl final : public v1::EvalService::Service {
                        grpc::ServerWriter<v1::MarginsResponse>* writer) override;
 
  private:
+  absl::Status RunEvaluate(grpc::ServerContext* ctx, const v1::EvaluateRequest* req,
+                           grpc::ServerWriter<v1::EvaluateResponse>* writer) const;
+  absl::Status RunRobustness(grpc::ServerContext* ctx, const v1::RobustnessRequest* req,
+                             grpc::ServerWriter<v1::RobustnessResponse>* writer) const;
+  absl::Status RunMargins(grpc::ServerContext* ctx, const v1::MarginsRequest* req,
+                          grpc::ServerWriter<v1::MarginsResponse>* writer) const;
+
   EvalServiceOptions options_;
 };
 

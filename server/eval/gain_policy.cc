@@ -11,8 +11,12 @@ std::string ConstantGainPolicy::Label() const {
   return buf;
 }
 
-std::shared_ptr<const GainPolicy> LoadBaselinePolicy(const std::string& csv_path) {
-  return std::make_shared<GainTablePolicy>(TableFromRows(ReadGainTableCsv(csv_path)), "baseline");
+absl::StatusOr<std::shared_ptr<const GainPolicy>> LoadBaselinePolicy(const std::string& csv_path) {
+  absl::StatusOr<std::vector<GainTableRow>> rows = ReadGainTableCsv(csv_path);
+  if (!rows.ok()) return rows.status();
+  absl::StatusOr<GainTable> table = TableFromRows(*rows);
+  if (!table.ok()) return table.status();
+  return std::make_shared<GainTablePolicy>(*std::move(table), "baseline");
 }
 
 }  // namespace aeropilot::eval

@@ -1,11 +1,14 @@
-// What the evaluator scores: a map from the observation (alpha, Mach, h) to
-// the three-loop gains, queried once per control step. Implementations must
-// be safe to call from several threads at once.
+// What the evaluator scores: a map from the gains-mode observation of
+// sim::Episode (alpha [rad], M, h [m]) to the three-loop gains, queried once
+// per decision and held for decision_interval() control steps.
+// Implementations must be safe to call from several threads at once.
 #pragma once
 
 #include <memory>
+#include <span>
 #include <string>
 
+#include "absl/status/statusor.h"
 #include "server/eval/gain_table.h"
 #include "server/sim/autopilot.h"
 
@@ -14,8 +17,12 @@ namespace aeropilot::eval {
 class GainPolicy {
  public:
   virtual ~GainPolicy() = default;
-  // alpha [rad], Mach, h [m] -> (K_DC, K_A, K_I, K_g).
-  virtual sim::Gains GainsAt(double alpha, double mach, double h) const = 0;
+  // `observation` is what sim::Episode::Observe writes in gains mode
+  // (sim::kGainsObservationSize entries) -> (K_DC, K_A, K_I, K_g).
+  virtual sim::Gains GainsFor(std::span<const double> observation) const = 0;
+  // Control steps each decision is held (>= 1): a checkpoint's own interval;
+  // 1 for gains that do not depend on when they are asked.
+  virtual int decision_interval() const { return 1; }
   // A short label for results ("gains:1.2,0.01,5,-0.25", "baseline", ...).
   virtual std::string Label() const = 0;
 };
@@ -23,7 +30,7 @@ class GainPolicy {
 class ConstantGainPolicy final : public GainPolicy {
  public:
   explicit ConstantGainPolicy(const sim::Gains& g) : gains_(g) {}
-  sim::Gains GainsAt(double, double, double) const override { return gains_; }
+  sim::Gains GainsFor(std::span<const double>) const override { return gains_; }
   std::string Label() const override;
 
  private:
@@ -34,8 +41,8 @@ class GainTablePolicy final : public GainPolicy {
  public:
   GainTablePolicy(GainTable table, std::string label)
       : table_(std::move(table)), label_(std::move(label)) {}
-  sim::Gains GainsAt(double alpha, double mach, double h) const override {
-    return table_.At(alpha, mach, h);
+  sim::Gains GainsFor(std::span<const double> observation) const override {
+    return table_.At(observation[0], observation[1], observation[2]);
   }
   std::string Label() const override { return label_; }
   const GainTable& table() const { return table_; }
@@ -45,7 +52,8 @@ class GainTablePolicy final : public GainPolicy {
   std::string label_;
 };
 
-// The committed gain-scheduled baseline read from `csv_path`.
-std::shared_ptr<const GainPolicy> LoadBaselinePolicy(const std::string& csv_path);
+// The committed gain-scheduled baseline read from `csv_path` (NOT_FOUND if
+// unreadable, INVALID_ARGUMENT naming the line if malformed).
+absl::StatusOr<std::shared_ptr<const GainPolicy>> LoadBaselinePolicy(const std::string& csv_path);
 
 }  // namespace aeropilot::eval

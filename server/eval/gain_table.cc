@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
-#include <stdexcept>
 
 #include "server/sim/constants.h"
 
@@ -17,17 +17,26 @@
 namespace aeropilot::eval {
 namespace {
 
-void CheckAxis(const std::vector<double>& axis, const char* name) {
-  if (axis.empty()) throw std::invalid_argument(std::string(name) + ": must not be empty");
+absl::Status CheckAxis(const std::vector<double>& axis, const char* name) {
+  if (axis.empty()) return absl::InvalidArgumentError(std::string(name) + ": must not be empty");
   for (size_t i = 0; i < axis.size(); ++i) {
     if (!std::isfinite(axis[i])) {
-      throw std::invalid_argument(std::string(name) + "[" + std::to_string(i) +
-                                  "]: must be finite");
+      return absl::InvalidArgumentError(std::string(name) + "[" + std::to_string(i) +
+                                        "]: must be finite");
     }
     if (i > 0 && !(axis[i] > axis[i - 1])) {
-      throw std::invalid_argument(std::string(name) + ": must be strictly increasing");
+      return absl::InvalidArgumentError(std::string(name) + ": must be strictly increasing");
     }
   }
+  return absl::OkStatus();
+}
+
+// The whole of `cell` as a number (std::strtod; no exceptions).
+bool ParseNumber(const std::string& cell, double* out) {
+  if (cell.empty()) return false;
+  char* end = nullptr;
+  *out = std::strtod(cell.c_str(), &end);
+  return end == cell.c_str() + cell.size();
 }
 
 // Index i and weight w with x ~ (1 - w) axis[i] + w axis[i + 1], clamped.
@@ -48,27 +57,38 @@ void Locate(const std::vector<double>& axis, double x, size_t& i, double& w) {
 
 }  // namespace
 
-GainTable::GainTable(std::vector<double> a, std::vector<double> m, std::vector<double> h,
-                     std::vector<sim::Gains> g)
-    : alpha_(std::move(a)), mach_(std::move(m)), h_(std::move(h)), gains_(std::move(g)) {
-  CheckAxis(alpha_, "abs_alpha_deg");
-  CheckAxis(mach_, "mach");
-  CheckAxis(h_, "h_m");
+absl::StatusOr<GainTable> GainTable::Make(std::vector<double> a, std::vector<double> m,
+                                           std::vector<double> h, std::vector<sim::Gains> g) {
+  GainTable t;
+  t.alpha_ = std::move(a);
+  t.mach_ = std::move(m);
+  t.h_ = std::move(h);
+  t.gains_ = std::move(g);
+  if (absl::Status s = t.Validate(); !s.ok()) return s;
+  return t;
+}
+
+absl::Status GainTable::Validate() const {
+  for (absl::Status s : {CheckAxis(alpha_, "abs_alpha_deg"), CheckAxis(mach_, "mach"),
+                         CheckAxis(h_, "h_m")}) {
+    if (!s.ok()) return s;
+  }
   const size_t n = alpha_.size() * mach_.size() * h_.size();
   if (gains_.size() != n) {
-    throw std::invalid_argument("gains: has " + std::to_string(gains_.size()) +
-                                " entries, the grid needs " + std::to_string(n));
+    return absl::InvalidArgumentError("gains: has " + std::to_string(gains_.size()) +
+                                      " entries, the grid needs " + std::to_string(n));
   }
   static const char* names[4] = {"k_dc", "k_a", "k_i", "k_g"};
   for (size_t i = 0; i < n; ++i) {
     const auto arr = gains_[i].ToArray();
     for (int j = 0; j < 4; ++j) {
       if (!std::isfinite(arr[j])) {
-        throw std::invalid_argument("gains[" + std::to_string(i) + "]." + names[j] +
-                                    ": must be finite");
+        return absl::InvalidArgumentError("gains[" + std::to_string(i) + "]." + names[j] +
+                                          ": must be finite");
       }
     }
   }
+  return absl::OkStatus();
 }
 
 sim::Gains GainTable::At(double alpha_rad, double mach, double h_m) const {
@@ -95,9 +115,9 @@ sim::Gains GainTable::At(double alpha_rad, double mach, double h_m) const {
   return sim::Gains::FromArray(acc.data());
 }
 
-std::vector<GainTableRow> ReadGainTableCsv(const std::string& path) {
+absl::StatusOr<std::vector<GainTableRow>> ReadGainTableCsv(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open");
+  if (!in) return absl::NotFoundError(path + ": cannot open");
   std::vector<GainTableRow> rows;
   std::string line;
   int line_no = 0;
@@ -113,18 +133,16 @@ std::vector<GainTableRow> ReadGainTableCsv(const std::string& path) {
     std::string cell;
     std::vector<double> v;
     while (std::getline(ss, cell, ',')) {
-      try {
-        size_t used = 0;
-        v.push_back(std::stod(cell, &used));
-        if (used != cell.size()) throw std::invalid_argument(cell);
-      } catch (const std::exception&) {
-        throw std::runtime_error(path + ":" + std::to_string(line_no) + ": bad number '" + cell +
-                                 "'");
+      double x = 0;
+      if (!ParseNumber(cell, &x)) {
+        return absl::InvalidArgumentError(path + ":" + std::to_string(line_no) +
+                                          ": bad number '" + cell + "'");
       }
+      v.push_back(x);
     }
     if (v.size() != 11) {
-      throw std::runtime_error(path + ":" + std::to_string(line_no) + ": expected 11 columns, got " +
-                               std::to_string(v.size()));
+      return absl::InvalidArgumentError(path + ":" + std::to_string(line_no) +
+                                        ": expected 11 columns, got " + std::to_string(v.size()));
     }
     GainTableRow r;
     r.abs_alpha_deg = v[0];
@@ -137,14 +155,14 @@ std::vector<GainTableRow> ReadGainTableCsv(const std::string& path) {
     r.meets_margins = v[10] != 0.0;
     rows.push_back(r);
   }
-  if (rows.empty()) throw std::runtime_error(path + ": no rows");
+  if (rows.empty()) return absl::InvalidArgumentError(path + ": no rows");
   return rows;
 }
 
-void WriteGainTableCsv(const std::string& path, const std::vector<GainTableRow>& rows,
-                       const std::vector<std::string>& comments) {
+absl::Status WriteGainTableCsv(const std::string& path, const std::vector<GainTableRow>& rows,
+                               const std::vector<std::string>& comments) {
   std::ofstream out(path);
-  if (!out) throw std::runtime_error(path + ": cannot write");
+  if (!out) return absl::PermissionDeniedError(path + ": cannot write");
   for (const auto& c : comments) out << "# " << c << "\n";
   out << "abs_alpha_deg,mach,h_m,k_dc,k_a,k_i,k_g,omega_n_rad_s,gm_db,pm_deg,meets_margins\n";
   char buf[512];
@@ -154,9 +172,12 @@ void WriteGainTableCsv(const std::string& path, const std::vector<GainTableRow>&
                   r.gains.k_g, r.omega_n_rad_s, r.gm_db, r.pm_deg, r.meets_margins ? 1 : 0);
     out << buf;
   }
+  out.close();
+  if (!out) return absl::DataLossError(path + ": write failed");
+  return absl::OkStatus();
 }
 
-GainTable TableFromRows(const std::vector<GainTableRow>& rows) {
+absl::StatusOr<GainTable> TableFromRows(const std::vector<GainTableRow>& rows) {
   std::set<double> a, m, h;
   for (const auto& r : rows) {
     a.insert(r.abs_alpha_deg);
@@ -165,7 +186,7 @@ GainTable TableFromRows(const std::vector<GainTableRow>& rows) {
   }
   std::vector<double> av(a.begin(), a.end()), mv(m.begin(), m.end()), hv(h.begin(), h.end());
   if (rows.size() != av.size() * mv.size() * hv.size()) {
-    throw std::invalid_argument("gain table: rows do not form a full grid");
+    return absl::InvalidArgumentError("gain table: rows do not form a full grid");
   }
   std::vector<sim::Gains> g(rows.size());
   for (const auto& r : rows) {
@@ -174,7 +195,7 @@ GainTable TableFromRows(const std::vector<GainTableRow>& rows) {
     const size_t ih = std::lower_bound(hv.begin(), hv.end(), r.h_m) - hv.begin();
     g[(ia * mv.size() + im) * hv.size() + ih] = r.gains;
   }
-  return GainTable(av, mv, hv, g);
+  return GainTable::Make(av, mv, hv, g);
 }
 
 std::string DefaultBaselineTablePath() { return AEROPILOT_BASELINE_TABLE; }

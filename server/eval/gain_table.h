@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "server/sim/autopilot.h"
 
 namespace aeropilot::eval {
@@ -15,11 +17,11 @@ class GainTable {
   GainTable() = default;
   // Each axis non-empty and strictly increasing; gains.size() equals the
   // product of the axis sizes, row-major with h fastest:
-  // gains[(i_alpha * n_mach + i_mach) * n_h + i_h]. Throws
-  // std::invalid_argument naming the field ("abs_alpha_deg", "gains[3].k_i")
-  // otherwise, or for non-finite entries.
-  GainTable(std::vector<double> abs_alpha_deg, std::vector<double> mach, std::vector<double> h_m,
-            std::vector<sim::Gains> gains);
+  // gains[(i_alpha * n_mach + i_mach) * n_h + i_h]. Otherwise, or for
+  // non-finite entries, INVALID_ARGUMENT naming the field ("abs_alpha_deg",
+  // "gains[3].k_i: must be finite").
+  static absl::StatusOr<GainTable> Make(std::vector<double> abs_alpha_deg, std::vector<double> mach,
+                                        std::vector<double> h_m, std::vector<sim::Gains> gains);
 
   // Trilinear interpolation in (|alpha| [deg], Mach, h); alpha in radians.
   sim::Gains At(double alpha_rad, double mach, double h_m) const;
@@ -33,6 +35,8 @@ class GainTable {
   }
 
  private:
+  absl::Status Validate() const;
+
   std::vector<double> alpha_, mach_, h_;
   std::vector<sim::Gains> gains_;
 };
@@ -48,12 +52,14 @@ struct GainTableRow {
 };
 
 // CSV with '#' comment lines, a header row and one row per grid point in
-// table order. Throws std::runtime_error naming the line on malformed input.
-std::vector<GainTableRow> ReadGainTableCsv(const std::string& path);
-void WriteGainTableCsv(const std::string& path, const std::vector<GainTableRow>& rows,
-                       const std::vector<std::string>& comments);
-// Builds the interpolation table from rows (grid inferred from the rows).
-GainTable TableFromRows(const std::vector<GainTableRow>& rows);
+// table order. NOT_FOUND if the file cannot be opened, INVALID_ARGUMENT
+// naming the line on malformed input.
+absl::StatusOr<std::vector<GainTableRow>> ReadGainTableCsv(const std::string& path);
+absl::Status WriteGainTableCsv(const std::string& path, const std::vector<GainTableRow>& rows,
+                               const std::vector<std::string>& comments);
+// Builds the interpolation table from rows (grid inferred from the rows);
+// INVALID_ARGUMENT if they do not form a full grid.
+absl::StatusOr<GainTable> TableFromRows(const std::vector<GainTableRow>& rows);
 
 // The committed baseline (server/eval/data/baseline_gains.csv); `path`
 // overrides the location.

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <complex>
 #include <limits>
-#include <stdexcept>
 
 #include <Eigen/Dense>
 
@@ -72,9 +71,9 @@ TrimPoint TrimAtAlpha(const sim::AirframeModel& model, double alpha, double mach
   return t;
 }
 
-TrimPoint TrimClosedLoop(const sim::AirframeModel& model,
-                         const std::function<sim::Gains(double alpha)>& gains_at, double az_cmd,
-                         double mach, double h) {
+absl::StatusOr<TrimPoint> TrimClosedLoop(
+    const sim::AirframeModel& model, const std::function<sim::Gains(double alpha)>& gains_at,
+    double az_cmd, double mach, double h) {
   // For a candidate alpha: delta from the moment trim, q from alpha_dot = 0
   // (alpha_dot is q plus terms free of q), hence a_z = V q; the residual is
   // the integrator's input K_A (K_DC a_zc - a_z) - q.
@@ -88,22 +87,34 @@ TrimPoint TrimClosedLoop(const sim::AirframeModel& model,
     t.az = RatesAt(model, alpha, t.q, alpha, mach, h, t.delta).az;
     return t;
   };
+  // K_A = 0 has no steady pull-up: the residual is then NaN, which ends the
+  // scan below (no sign change compares true) and is reported after it.
+  bool k_a_zero = false;
   auto residual = [&](double alpha) {
     const TrimPoint t = state_at(alpha);
     const sim::Gains g = gains_at(alpha);
-    if (g.k_a == 0.0) throw std::runtime_error("closed-loop trim: K_A = 0 has no steady pull-up");
+    if (g.k_a == 0.0) {
+      k_a_zero = true;
+      return std::numeric_limits<double>::quiet_NaN();
+    }
     return g.k_a * (g.k_dc * az_cmd - t.az) - t.q;
+  };
+  auto no_pull_up = [] {
+    return absl::FailedPreconditionError("closed-loop trim: K_A = 0 has no steady pull-up");
   };
   const double step = 0.25 * sim::kDegToRad;
   const double limit = 80.0 * sim::kDegToRad;
   // Scan outwards from alpha = 0 on both sides and take the sign change
   // nearest to zero (the trim the step response reaches first).
   const double r0 = residual(0.0);
+  if (k_a_zero) return no_pull_up();
   if (r0 == 0.0) return state_at(0.0);
   for (double a = step; a <= limit; a += step) {
     for (double dir : {1.0, -1.0}) {
       const double lo = dir * (a - step), hi = dir * a;
-      if ((residual(hi) > 0) != (residual(lo) > 0)) {
+      const bool changes_sign = (residual(hi) > 0) != (residual(lo) > 0);
+      if (k_a_zero) return no_pull_up();
+      if (changes_sign) {
         double x0 = lo, x1 = hi;
         double f0 = residual(x0);
         for (int i = 0; i < 80; ++i) {
@@ -116,11 +127,12 @@ TrimPoint TrimClosedLoop(const sim::AirframeModel& model,
             x1 = xm;
           }
         }
+        if (k_a_zero) return no_pull_up();
         return state_at(0.5 * (x0 + x1));
       }
     }
   }
-  throw std::runtime_error("closed-loop trim: no trim within |alpha| <= 80 deg");
+  return absl::FailedPreconditionError("closed-loop trim: no trim within |alpha| <= 80 deg");
 }
 
 ShortPeriodModel Linearise(const sim::AirframeModel& model, const TrimPoint& t) {

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "absl/status/statusor.h"
 #include "server/sim/airframe.h"
 #include "server/sim/autopilot.h"
 
@@ -36,10 +37,11 @@ TrimPoint TrimAtAlpha(const sim::AirframeModel& model, double alpha, double mach
 // frozen (Mach, h): alpha_dot = q_dot = 0 and the integrator at rest,
 // a_z = K_DC a_zc - q / K_A. `gains_at(alpha)` gives the gains in effect at
 // that alpha (gain-scheduled policies); it is iterated to a fixed point.
-// Throws std::runtime_error if no trim exists within |alpha| <= 80 deg.
-TrimPoint TrimClosedLoop(const sim::AirframeModel& model,
-                         const std::function<sim::Gains(double alpha)>& gains_at, double az_cmd,
-                         double mach, double h);
+// FAILED_PRECONDITION if no trim exists within |alpha| <= 80 deg (or K_A = 0
+// somewhere on the way: no steady pull-up).
+absl::StatusOr<TrimPoint> TrimClosedLoop(
+    const sim::AirframeModel& model, const std::function<sim::Gains(double alpha)>& gains_at,
+    double az_cmd, double mach, double h);
 
 // Central differences about the trim (exact to rounding for terms affine in
 // q and delta).

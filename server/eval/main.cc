@@ -66,12 +66,12 @@ int main(int argc, char** argv) {
     const auto installed = exe.parent_path().parent_path() / "share/aeropilot/baseline_gains.csv";
     if (std::filesystem::exists(installed)) baseline_table = installed.string();
   }
-  try {
-    opt.baseline = aeropilot::eval::LoadBaselinePolicy(baseline_table);
-  } catch (const std::exception& e) {
-    spdlog::error("--baseline-table: {}", e.what());
+  auto baseline = aeropilot::eval::LoadBaselinePolicy(baseline_table);
+  if (!baseline.ok()) {
+    spdlog::error("--baseline-table: {}", std::string(baseline.status().message()));
     return 2;
   }
+  opt.baseline = *std::move(baseline);
   std::string cred_error;
   auto creds = aeropilot::rpc::MakeServerCredentials(security, address, &cred_error);
   if (!creds) {

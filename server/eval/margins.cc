@@ -1,9 +1,9 @@
 #include "server/eval/margins.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 
 #include "server/eval/oscillation.h"
 #include "server/sim/closed_loop.h"
@@ -46,17 +46,31 @@ bool Finite(const sim::PlantState& x) {
   return true;
 }
 
+sim::Gains GainsAtState(const GainPolicy& policy, const sim::PlantState& x) {
+  std::array<double, sim::kGainsObservationSize> obs;
+  sim::GainsObservation(x, obs);
+  return policy.GainsFor(obs);
+}
+
 }  // namespace
 
-BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
-                                      double h0_m, const MarginOptions& o,
-                                      const LoopPerturbation& p) {
+sim::Episode MarginStart(double h0_m, const MarginOptions& o) {
+  sim::EpisodeConfig c;
+  c.alpha0_rad = o.alpha0_rad;
+  c.mach0 = o.mach0;
+  c.h0_m = h0_m;
+  c.command_mps2 = o.command_mps2;
+  c.substeps = o.substeps;
+  sim::Episode ep;
+  ep.Reset(c);
+  return ep;
+}
+
+BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Episode& start,
+                                      const MarginOptions& o, const LoopPerturbation& p) {
   BrokenLoopResponse r;
-  sim::PlantState x{};
-  x[sim::kAlpha] = o.alpha0_rad;
-  x[sim::kTheta] = o.alpha0_rad;  // level flight, as sim::Episode starts
-  x[sim::kMach] = o.mach0;
-  x[sim::kH] = h0_m;
+  const sim::AirframeModel& model = start.model();
+  sim::PlantState x = start.state();
   const int steps = static_cast<int>(std::lround(o.duration_s / sim::kControlDt));
   const double h = sim::kControlDt / o.substeps;
   r.t.reserve(steps + 1);
@@ -81,34 +95,23 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
   const bool delayed = p.delay_s > 0.0;
   DelayLine line(h, static_cast<size_t>(steps) * o.substeps + 2);
   double t = 0.0;
+  // The actuator sees k delta_c(t - delay): the autopilot itself
+  // (integrator included) runs undelayed inside the same RK4, its fin
+  // command cut from the actuator (loop_gain 0) and fed back delayed.
+  const sim::FinOffsetAt delayed_fin = [&](double ts) { return p.gain * line.At(ts - p.delay_s); };
+  const int interval = std::max(1, o.decision_interval);
   for (int k = 0; k < steps; ++k) {
-    u.gains = policy.GainsAt(x[sim::kAlpha], x[sim::kMach], x[sim::kH]);
+    if (k % interval == 0) u.gains = GainsAtState(policy, x);
     for (int s = 0; s < o.substeps; ++s) {
       if (!delayed) {
         u.loop_gain = p.gain;
         u.fin_offset = 0.0;
         sim::Rk4Step(model, u, h, x);
       } else {
-        // The actuator sees k delta_c(t - delay); the autopilot itself
-        // (integrator included) runs undelayed inside the same RK4.
         line.Push(sim::CommandedFin(model, x, u));
-        sim::ControlInput ud = u;
-        ud.loop_gain = 0.0;
-        auto deriv = [&](const sim::PlantState& xs, double ts) {
-          ud.fin_offset = p.gain * line.At(ts - p.delay_s);
-          return sim::ClosedLoopDerivative(model, xs, ud);
-        };
-        sim::PlantState tmp;
-        const sim::PlantState k1 = deriv(x, t);
-        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k1[i];
-        const sim::PlantState k2 = deriv(tmp, t + 0.5 * h);
-        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k2[i];
-        const sim::PlantState k3 = deriv(tmp, t + 0.5 * h);
-        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + h * k3[i];
-        const sim::PlantState k4 = deriv(tmp, t + h);
-        for (int i = 0; i < sim::kStateSize; ++i) {
-          x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        sim::ControlInput cut = u;
+        cut.loop_gain = 0.0;
+        sim::Rk4Step(model, cut, t, h, delayed_fin, x);
       }
       t = (static_cast<double>(k) * o.substeps + s + 1) * h;
       if (!Finite(x) || !(std::abs(x[sim::kAlpha]) < o.divergence_limit_rad) ||
@@ -151,12 +154,22 @@ bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz) {
   return r.diverged || a.growing;
 }
 
-LinearCrossCheck LinearMarginsAtPostStepTrim(const GainPolicy& policy,
-                                             const sim::AirframeModel& model, double h0_m,
-                                             const MarginOptions& o) {
+absl::StatusOr<LinearCrossCheck> LinearMarginsAtPostStepTrim(const GainPolicy& policy,
+                                                             const sim::AirframeModel& model,
+                                                             double h0_m,
+                                                             const MarginOptions& o) {
+  // The trim freezes Mach and h; the gains are those observed there.
+  auto gains_at = [&](double alpha) {
+    sim::PlantState x{};
+    x[sim::kAlpha] = alpha;
+    x[sim::kMach] = o.mach0;
+    x[sim::kH] = h0_m;
+    return GainsAtState(policy, x);
+  };
+  absl::StatusOr<TrimPoint> trim = TrimClosedLoop(model, gains_at, o.command_mps2, o.mach0, h0_m);
+  if (!trim.ok()) return trim.status();
   LinearCrossCheck c;
-  auto gains_at = [&](double alpha) { return policy.GainsAt(alpha, o.mach0, h0_m); };
-  c.trim = TrimClosedLoop(model, gains_at, o.command_mps2, o.mach0, h0_m);
+  c.trim = *trim;
   const sim::Gains g = gains_at(c.trim.alpha);
   c.margins = ComputeLinearMargins(MakeBrokenLoop(Linearise(model, c.trim), model.actuator, g));
   return c;
@@ -165,11 +178,11 @@ LinearCrossCheck LinearMarginsAtPostStepTrim(const GainPolicy& policy,
 HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const MarginOptions& o,
                                   const std::atomic<bool>* stop,
                                   const std::function<void()>& on_trial) {
-  const sim::AirframeModel model;
+  const sim::Episode start = MarginStart(h0_m, o);
   HeightMarginResult res;
   res.height_m = h0_m;
   auto trial = [&](const LoopPerturbation& p, double* f = nullptr) {
-    BrokenLoopResponse r = SimulateBrokenLoop(policy, model, h0_m, o, p);
+    BrokenLoopResponse r = SimulateBrokenLoop(policy, start, o, p);
     const bool unstable = IsUnstable(r, f);
     if (on_trial) on_trial();
     return std::make_pair(unstable, std::move(r));
@@ -178,11 +191,13 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
   auto nominal = trial({1.0, 0.0});
   res.nominal_stable = !nominal.first;
   res.nominal = std::move(nominal.second);
-  try {
-    res.linear = LinearMarginsAtPostStepTrim(policy, model, h0_m, o);
-    res.linear_ok = true;
-  } catch (const std::runtime_error&) {
-    res.linear_ok = false;
+  absl::StatusOr<LinearCrossCheck> linear =
+      LinearMarginsAtPostStepTrim(policy, start.model(), h0_m, o);
+  res.linear_ok = linear.ok();
+  if (linear.ok()) {
+    res.linear = *linear;
+  } else {
+    res.linear_error = std::string(linear.status().message());
   }
   if (!res.nominal_stable) {
     // Unstable as it stands: no margin at all.

@@ -8,11 +8,13 @@
 
 #include <atomic>
 #include <functional>
+#include <string>
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "server/eval/gain_policy.h"
 #include "server/eval/linear_model.h"
-#include "server/sim/airframe.h"
+#include "server/sim/episode.h"
 
 namespace aeropilot::eval {
 
@@ -22,6 +24,7 @@ struct MarginOptions {
   double command_mps2 = 100.0;
   double duration_s = 3.0;
   int substeps = 20;               // RK4 substeps per 0.01 s control step
+  int decision_interval = 1;       // control steps each decision of the policy is held
   double gain_tolerance_db = 0.005;  // bisection stops when the bracket is this narrow
   double delay_tolerance_s = 1e-5;
   double max_gain = 1000.0;        // GM reported as +inf above 60 dB
@@ -49,8 +52,17 @@ struct BrokenLoopResponse {
   double analysis_from_s = 0.5;
 };
 
-BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
-                                      double h0_m, const MarginOptions& options,
+// The episode a margin trial starts from: sim::Episode reset at (alpha0,
+// Mach0, h0_m) with the options' command and substeps, so the initial state
+// and the model are the sim's.
+sim::Episode MarginStart(double h0_m, const MarginOptions& options);
+
+// One trial: from start's state, the three-loop closed loop with the
+// perturbation at the actuator input, integrated by the sim's RK4; the
+// policy is asked every decision_interval control steps with the gains-mode
+// observation (sim::GainsObservation).
+BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Episode& start,
+                                      const MarginOptions& options,
                                       const LoopPerturbation& perturbation);
 
 // Half-cycle amplitudes of delta_dot below this [rad/s] are not an
@@ -81,7 +93,8 @@ struct HeightMarginResult {
   double pm_deg = 0;
   bool gm_pass = false, pm_pass = false;
   LinearCrossCheck linear;
-  bool linear_ok = false;        // false if no post-step trim exists
+  bool linear_ok = false;        // false if no post-step trim exists (linear_error says why)
+  std::string linear_error;
   BrokenLoopResponse nominal, at_critical_gain, at_critical_delay;
 };
 
@@ -94,8 +107,10 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m,
 
 // The linear cross-check alone: loop broken at the actuator input,
 // short-period model at the closed loop's steady pull-up at (mach0, h0).
-LinearCrossCheck LinearMarginsAtPostStepTrim(const GainPolicy& policy,
-                                             const sim::AirframeModel& model, double h0_m,
-                                             const MarginOptions& options);
+// FAILED_PRECONDITION when there is no such trim (TrimClosedLoop).
+absl::StatusOr<LinearCrossCheck> LinearMarginsAtPostStepTrim(const GainPolicy& policy,
+                                                             const sim::AirframeModel& model,
+                                                             double h0_m,
+                                                             const MarginOptions& options);
 
 }  // namespace aeropilot::eval

@@ -53,9 +53,14 @@ std::shared_ptr<const GainPolicy> MakePolicy(const v1::Policy& p,
         const auto& t = p.gain_table();
         std::vector<sim::Gains> g;
         for (int i = 0; i < t.gains_size(); ++i) g.push_back(ToGains(t.gains(i)));
-        GainTable table({t.abs_alpha_deg().begin(), t.abs_alpha_deg().end()},
-                        {t.mach().begin(), t.mach().end()}, {t.h_m().begin(), t.h_m().end()}, g);
-        return std::make_shared<GainTablePolicy>(std::move(table),
+        auto table = GainTable::Make({t.abs_alpha_deg().begin(), t.abs_alpha_deg().end()},
+                                     {t.mach().begin(), t.mach().end()},
+                                     {t.h_m().begin(), t.h_m().end()}, g);
+        if (!table.ok()) {
+          *error = "policy.gain_table." + std::string(table.status().message());
+          return nullptr;
+        }
+        return std::make_shared<GainTablePolicy>(*std::move(table),
                                                  p.name().empty() ? "gain_table" : p.name());
       }
       case v1::Policy::kBaseline:
@@ -64,16 +69,27 @@ std::shared_ptr<const GainPolicy> MakePolicy(const v1::Policy& p,
           return nullptr;
         }
         return baseline;
-      case v1::Policy::kCheckpoint:
-        return CheckpointGainPolicy::FromBytes(p.checkpoint(),
-                                               p.name().empty() ? "checkpoint" : p.name());
+      case v1::Policy::kCheckpoint: {
+        auto policy =
+            CheckpointGainPolicy::FromBytes(p.checkpoint(), p.name().empty() ? "checkpoint" : p.name());
+        if (!policy.ok()) {
+          *error = "policy.checkpoint: " + std::string(policy.status().message());
+          return nullptr;
+        }
+        return *policy;
+      }
       case v1::Policy::kCheckpointPath:
         if (!allow_paths) {
           *error = "policy.checkpoint_path: reading files is disabled on this server "
                    "(start it with --allow-checkpoint-paths, or send the bytes)";
           return nullptr;
         }
-        return CheckpointGainPolicy::FromFile(p.checkpoint_path());
+        if (auto policy = CheckpointGainPolicy::FromFile(p.checkpoint_path()); policy.ok()) {
+          return *policy;
+        } else {
+          *error = "policy.checkpoint_path: " + std::string(policy.status().message());
+          return nullptr;
+        }
       case v1::Policy::KIND_NOT_SET:
         break;
     }
@@ -170,6 +186,7 @@ void FillEpisode(const sim::EpisodeConfig& config, const EpisodeRun& run, bool w
   m->set_steady_state_error_pct(r.step.steady_state_error_pct);
   m->set_peak_abs_delta_rad(r.peak_abs_delta_rad);
   m->set_peak_abs_delta_dot_rad_s(r.peak_abs_delta_dot_rad_s);
+  m->set_final_error_pct(r.step.final_error_pct);
   if (!with_trajectory) return;
   auto* tr = out->mutable_trajectory();
   for (const auto& s : run.states) {

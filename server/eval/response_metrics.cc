@@ -59,6 +59,7 @@ StepResponseMetrics ComputeStepMetrics(std::span<const double> t, std::span<cons
   double sum = 0;
   for (size_t i = n - tail; i < n; ++i) sum += az[i];
   m.steady_state_error_pct = 100.0 * std::abs(sum / tail - cmd) / scale;
+  m.final_error_pct = 100.0 * std::abs(az[n - 1] - cmd) / scale;
   return m;
 }
 

@@ -9,7 +9,10 @@
 //  - settling time: the first sample time after which |a_z - a_zc| stays
 //    within 5 % of |a_zc|;
 //  - steady-state error: |mean a_z over the last 10 % of samples - a_zc| in %
-//    of |a_zc|.
+//    of |a_zc|;
+//  - final error: |a_z at the last sample - a_zc| in % of |a_zc| (an episode
+//    "tracks" when it did not diverge and this is below 20 %,
+//    docs/baselines.md).
 // Times that never occur are +inf.
 #pragma once
 
@@ -23,6 +26,7 @@ struct StepResponseMetrics {
   double undershoot_pct = 0;
   double settling_time_s = 0;
   double steady_state_error_pct = 0;
+  double final_error_pct = 0;
 };
 
 inline constexpr double kSettlingBand = 0.05;

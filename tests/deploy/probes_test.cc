@@ -192,7 +192,7 @@ class ProbeBinariesTest : public ::testing::Test {
     aeropilot::eval::EvalServiceOptions options;
     options.threads_per_request = 1;
     options.baseline = aeropilot::eval::LoadBaselinePolicy(
-        std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv");
+        std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv").value();
     eval_service_ = new aeropilot::eval::EvalServiceImpl(options);
     auto credentials = aeropilot::rpc::MakeServerCredentials(tls_token, "127.0.0.1:0", &error);
     ASSERT_NE(credentials, nullptr) << error;

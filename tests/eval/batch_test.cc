@@ -40,9 +40,9 @@ TEST(Robustness, SameSeedSameResultsWhateverTheThreadCount) {
   const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
   const auto configs = RobustnessConfigs(11, 40, 0.4);
   std::vector<EpisodeRun> a, b, c;
-  ASSERT_TRUE(RunEpisodes(p, configs, false, 1, nullptr, nullptr, &a));
-  ASSERT_TRUE(RunEpisodes(p, configs, false, 2, nullptr, nullptr, &b));
-  ASSERT_TRUE(RunEpisodes(p, RobustnessConfigs(12, 40, 0.4), false, 2, nullptr, nullptr, &c));
+  ASSERT_TRUE(RunEpisodes(p, configs, 1, false, 1, nullptr, nullptr, &a));
+  ASSERT_TRUE(RunEpisodes(p, configs, 1, false, 2, nullptr, nullptr, &b));
+  ASSERT_TRUE(RunEpisodes(p, RobustnessConfigs(12, 40, 0.4), 1, false, 2, nullptr, nullptr, &c));
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].metrics.episode_return, b[i].metrics.episode_return);
   }
@@ -51,9 +51,9 @@ TEST(Robustness, SameSeedSameResultsWhateverTheThreadCount) {
 
 TEST(Robustness, BaselineStaysStableUnderFortyPercent) {
   // SPEC: 98.5 % stable over 200 samples at alpha0 0, Mach 3, 10 km.
-  const auto p = LoadBaselinePolicy(kTable);
+  const auto p = LoadBaselinePolicy(kTable).value();
   std::vector<EpisodeRun> runs;
-  ASSERT_TRUE(RunEpisodes(*p, RobustnessConfigs(1, 200, 0.4), false, 2, nullptr, nullptr, &runs));
+  ASSERT_TRUE(RunEpisodes(*p, RobustnessConfigs(1, 200, 0.4), 1, false, 2, nullptr, nullptr, &runs));
   EXPECT_GE(Summarise(runs).fraction_stable, 0.95);
 }
 
@@ -61,25 +61,25 @@ TEST(Evaluate, BaselineOverTheEnvelopeScoresLikeSpec) {
   // SPEC: median shaped return about -27 over 200 random envelope starts.
   // Medians of 200 starts scatter by +-4 from seed to seed (docs/eval.md);
   // 1000 starts pin it to about +-1 (5000 starts give -25.9).
-  const auto p = LoadBaselinePolicy(kTable);
+  const auto p = LoadBaselinePolicy(kTable).value();
   std::vector<sim::EpisodeConfig> configs;
   for (int i = 0; i < 1000; ++i) configs.push_back(sim::ResolveEpisodeConfig({}, SeedFor(0, i)));
   std::vector<EpisodeRun> runs;
-  ASSERT_TRUE(RunEpisodes(*p, configs, false, 2, nullptr, nullptr, &runs));
+  ASSERT_TRUE(RunEpisodes(*p, configs, 1, false, 2, nullptr, nullptr, &runs));
   const BatchSummary s = Summarise(runs);
   EXPECT_GE(s.median_return, -27.5);
   EXPECT_GE(s.fraction_stable, 0.93);
-  EXPECT_EQ(s.metrics.size(), 8u);
+  EXPECT_EQ(s.metrics.size(), 9u);
 }
 
 TEST(Evaluate, NominalBaselineEpisodeIsTheBestEpisodeOfThePaper) {
   // SPEC: the gain-scheduled design at alpha0 0, Mach 3, 6 km scores about -0.55.
-  const auto p = LoadBaselinePolicy(kTable);
+  const auto p = LoadBaselinePolicy(kTable).value();
   sim::EpisodeConfig c;
   c.alpha0_rad = 0;
   c.mach0 = 3;
   c.h0_m = 6000;
-  const EpisodeRun r = RunEpisode(*p, c, true);
+  const EpisodeRun r = RunEpisode(*p, c, 1, true);
   EXPECT_TRUE(r.metrics.stable);
   EXPECT_NEAR(r.metrics.episode_return, -0.55, 0.15);  // -0.588 here
   EXPECT_DOUBLE_EQ(r.metrics.step.overshoot_pct, 0.0);     // the classical design's shape
@@ -90,7 +90,7 @@ TEST(Evaluate, NominalBaselineEpisodeIsTheBestEpisodeOfThePaper) {
 TEST(Evaluate, DivergingGainsAreUnstable) {
   const ConstantGainPolicy p({1.2, 0.01, 5, 0.5});  // K_g of the wrong sign
   sim::EpisodeConfig c;
-  const EpisodeRun r = RunEpisode(p, c, false);
+  const EpisodeRun r = RunEpisode(p, c, 1, false);
   EXPECT_FALSE(r.metrics.stable);
 }
 

@@ -1,6 +1,9 @@
 // EvalService in-process on a loopback port: results, bad input statuses,
 // cancellation and deadlines stopping the work, checkpoints.
 #include <chrono>
+#include <fstream>
+#include <iterator>
+#include <random>
 #include <memory>
 #include <thread>
 
@@ -11,6 +14,7 @@
 #include "server/eval/eval_service.h"
 #include "server/eval/gain_policy.h"
 #include "nn/policy.h"
+#include "server/sim/constants.h"
 
 namespace aeropilot::eval {
 namespace {
@@ -22,7 +26,7 @@ class EvalServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
     EvalServiceOptions o;
-    o.baseline = LoadBaselinePolicy(kTable);
+    o.baseline = LoadBaselinePolicy(kTable).value();
     o.max_trajectories = 50;
     service_ = std::make_unique<EvalServiceImpl>(o);
     grpc::ServerBuilder b;
@@ -100,10 +104,25 @@ TEST_F(EvalServiceTest, EvaluateSummarisesAndReturnsTrajectories) {
   const auto& r = resp.result();
   EXPECT_EQ(r.policy_name(), "baseline");
   EXPECT_EQ(r.summary().episodes(), 8u);
-  EXPECT_EQ(r.summary().metrics_size(), 8);
+  EXPECT_EQ(r.summary().metrics_size(), 9);
+  EXPECT_EQ(r.decision_interval(), 1u);
+  EXPECT_EQ(r.default_alpha_limit_deg(), 90.0);
   ASSERT_EQ(r.episodes_size(), 8);
-  EXPECT_EQ(r.episodes(0).trajectory().states_size(), 201);
-  EXPECT_EQ(r.episodes(0).trajectory().gains_size(), 200);
+  int flown_to_the_end = 0;
+  for (const auto& e : r.episodes()) {
+    if (e.metrics().terminated()) {
+      // Ended by the sim (|alpha| past the default 90 deg): the gains of the
+      // last step are there, the state it diverged into is not.
+      EXPECT_FALSE(e.metrics().stable());
+      EXPECT_EQ(e.trajectory().states_size(), e.trajectory().gains_size());
+      EXPECT_LT(e.trajectory().states_size(), 201);
+    } else {
+      ++flown_to_the_end;
+      EXPECT_EQ(e.trajectory().states_size(), 201);
+      EXPECT_EQ(e.trajectory().gains_size(), 200);
+    }
+  }
+  EXPECT_GE(flown_to_the_end, 6);
   EXPECT_TRUE(r.episodes(0).options().has_alpha0_deg());
   // Same seed, same episodes.
   v1::EvaluateResponse again;
@@ -200,6 +219,15 @@ TEST_F(EvalServiceTest, BadInputNamesTheField) {
        "scenarios[0].action_mode:"},
       {[](auto* r) { r->mutable_defaults()->set_command_mps2(0); },
        "defaults.command_mps2: must be nonzero"},
+      {[](auto* r) { r->mutable_defaults()->set_alpha_limit_deg(200); },
+       "defaults.alpha_limit_deg: 200 is outside [1, 180]"},
+      {[](auto* r) {
+         r->set_count(0);
+         r->add_scenarios()->set_reward_floor(5);
+       },
+       "scenarios[0].reward_floor: 5 is outside"},
+      {[](auto* r) { r->mutable_policy()->set_decision_interval(0); },
+       "policy.decision_interval: 0 is outside [1, 1000]"},
       {[](auto* r) { r->set_count(1000000000); }, "count: 1000000000 episodes exceed",
        grpc::StatusCode::RESOURCE_EXHAUSTED},
       {[](auto* r) {
@@ -305,14 +333,29 @@ TEST_F(EvalServiceTest, MarginsOfTheBaselinePassWithResponses) {
   EXPECT_EQ(resp.result().heights(0).height_m(), 6000);
 }
 
+// A gains-mode actor; `random_weights` makes its gains vary with the state.
+nn::Policy GainsActor(int decision_interval, bool random_weights) {
+  nn::Mlp actor({3, 8, 4}, nn::OutputActivation::kTanh);
+  if (random_weights) {
+    std::mt19937_64 rng(7);
+    actor.Initialise(rng, 0.3);
+  }
+  return nn::Policy::Create(nn::ObservationNormaliser::Create({0, 0, 0}, {0.349, 4, 14000}).value(),
+                            actor, nn::ActionMap::SignAwareGains(), nn::ActionMode::kGains,
+                            decision_interval)
+      .value();
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
 TEST_F(EvalServiceTest, CheckpointBytesAreAPolicy) {
   // An actor with zero weights outputs tanh(0) = 0: the sign-aware map's
   // midpoints (1.5, 0.025, 50, -1), the same as those constant gains.
-  nn::Mlp actor({3, 8, 4}, nn::OutputActivation::kTanh);
-  nn::Policy policy(nn::ObservationNormaliser({0, 0, 0}, {0.349, 4, 14000}), actor,
-                    nn::ActionMap::SignAwareGains(), "gains");
   v1::EvaluateRequest req;
-  req.mutable_policy()->set_checkpoint(policy.ToBytes());
+  req.mutable_policy()->set_checkpoint(GainsActor(1, false).ToBytes());
   req.mutable_policy()->set_name("zero-actor");
   req.set_count(4);
   req.set_seed(9);
@@ -324,10 +367,185 @@ TEST_F(EvalServiceTest, CheckpointBytesAreAPolicy) {
   EXPECT_NEAR(a.result().summary().median_return(), b.result().summary().median_return(),
               1e-3 * std::abs(b.result().summary().median_return()));
   // A fin-mode actor is not a gain policy.
-  nn::Policy fin(nn::ObservationNormaliser({0, 0, 0, 0, 0, 0}, {1, 1, 1, 1, 1, 1}),
-                 nn::Mlp({6, 4, 1}, nn::OutputActivation::kTanh), nn::ActionMap::Fin(), "fin");
+  const nn::Policy fin =
+      nn::Policy::Create(nn::ObservationNormaliser::Identity(6),
+                         nn::Mlp({6, 4, 1}, nn::OutputActivation::kTanh), nn::ActionMap::Fin(),
+                         nn::ActionMode::kFin, 1)
+          .value();
   req.mutable_policy()->set_checkpoint(fin.ToBytes());
-  EXPECT_EQ(Evaluate(req, &a).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  const grpc::Status st = Evaluate(req, &a);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(st.error_message().rfind("policy.checkpoint: actor is in action mode 'fin'", 0), 0u)
+      << st.error_message();
+}
+
+// Gains[k] of a trajectory: equal within each block of `n` steps.
+void ExpectHeldInBlocks(const v1::Trajectory& t, int n) {
+  int changes_between_blocks = 0;
+  for (int k = 1; k < t.gains_size(); ++k) {
+    const bool same = t.gains(k).k_i() == t.gains(k - 1).k_i() &&
+                      t.gains(k).k_g() == t.gains(k - 1).k_g();
+    if (k % n != 0) {
+      EXPECT_TRUE(same) << "step " << k << " of interval " << n;
+    } else {
+      changes_between_blocks += !same;
+    }
+  }
+  EXPECT_GT(changes_between_blocks, t.gains_size() / n / 2) << "interval " << n;
+}
+
+TEST_F(EvalServiceTest, TheCheckpointsDecisionIntervalHoldsTheGainsUnlessTheRequestSetsOne) {
+  v1::EvaluateRequest req;
+  req.mutable_policy()->set_checkpoint(GainsActor(10, true).ToBytes());
+  auto* s = req.add_scenarios();
+  s->set_seed(1000000);
+  req.set_include_trajectories(true);
+  v1::EvaluateResponse held, every_step, by_five;
+  ASSERT_TRUE(Evaluate(req, &held).ok());
+  EXPECT_EQ(held.result().decision_interval(), 10u);
+  ExpectHeldInBlocks(held.result().episodes(0).trajectory(), 10);
+
+  req.mutable_policy()->set_decision_interval(1);
+  ASSERT_TRUE(Evaluate(req, &every_step).ok());
+  EXPECT_EQ(every_step.result().decision_interval(), 1u);
+  const auto& g = every_step.result().episodes(0).trajectory().gains();
+  EXPECT_NE(g[0].k_i(), g[1].k_i());  // asked at every step
+  EXPECT_NE(every_step.result().summary().median_return(), held.result().summary().median_return());
+
+  req.mutable_policy()->set_decision_interval(5);
+  ASSERT_TRUE(Evaluate(req, &by_five).ok());
+  EXPECT_EQ(by_five.result().decision_interval(), 5u);
+  ExpectHeldInBlocks(by_five.result().episodes(0).trajectory(), 5);
+
+  // Robustness and Margins honour and echo it too.
+  v1::RobustnessRequest rr;
+  rr.mutable_policy()->set_checkpoint(GainsActor(10, true).ToBytes());
+  rr.set_samples(2);
+  rr.set_include_trajectories(true);
+  v1::RobustnessResponse rresp;
+  ASSERT_TRUE(Robustness(rr, &rresp).ok());
+  EXPECT_EQ(rresp.result().decision_interval(), 10u);
+  ExpectHeldInBlocks(rresp.result().samples(0).trajectory(), 10);
+  v1::MarginsRequest mr;
+  mr.mutable_policy()->set_checkpoint(GainsActor(10, true).ToBytes());
+  mr.add_heights_m(8000);
+  mr.set_include_responses(true);
+  v1::MarginsResponse mresp;
+  ASSERT_TRUE(Margins(mr, &mresp).ok());
+  EXPECT_EQ(mresp.result().decision_interval(), 10u);
+  mr.mutable_policy()->set_decision_interval(1);
+  v1::MarginsResponse mresp1;
+  ASSERT_TRUE(Margins(mr, &mresp1).ok());
+  EXPECT_EQ(mresp1.result().decision_interval(), 1u);
+  EXPECT_NE(mresp1.result().heights(0).nominal_response().az(20),
+            mresp.result().heights(0).nominal_response().az(20));
+}
+
+TEST_F(EvalServiceTest, AVersionOneCheckpointRunsAtIntervalOne) {
+  for (const char* path : {"/tests/data/checkpoints/v1_gains_actor.apck",
+                           "/docs/data/policies/aeropilot_seed1_final_actor.apck"}) {
+    v1::EvaluateRequest req;
+    req.mutable_policy()->set_checkpoint(ReadFile(std::string(AEROPILOT_SOURCE_DIR) + path));
+    req.set_count(1);
+    req.set_include_trajectories(true);
+    v1::EvaluateResponse resp;
+    ASSERT_TRUE(Evaluate(req, &resp).ok()) << path;
+    EXPECT_EQ(resp.result().decision_interval(), 1u) << path;
+    const auto& g = resp.result().episodes(0).trajectory().gains();
+    int changed = 0;
+    for (int k = 1; k < g.size(); ++k) changed += g[k].k_i() != g[k - 1].k_i();
+    EXPECT_GT(changed, g.size() / 2) << path;
+  }
+}
+
+// The project's evaluation starts (docs/baselines.md): env seeds 1000000 + i
+// resolved by the sim, ended by the trainer's divergence rule.
+v1::EvaluateRequest ProjectStarts(const v1::Policy& policy, int count) {
+  v1::EvaluateRequest req;
+  *req.mutable_policy() = policy;
+  auto* d = req.mutable_defaults();
+  d->set_alpha_limit_deg(60);
+  d->set_reward_floor(-10);
+  d->set_diverged_step_reward(-10);
+  for (int i = 0; i < count; ++i) req.add_scenarios()->set_seed(1000000 + i);
+  req.set_include_episodes(true);
+  return req;
+}
+
+// Returns of aeropilot-policy-eval (the evaluator EvalService replaced, at
+// 7a3a9c5) on the same starts, through an env server:
+//   aeropilot-policy-eval --target ENV --policy docs/data/policies/<file> (or --gains ...)
+TEST_F(EvalServiceTest, ProjectStartsScoreAsTheRemovedPolicyEvaluatorDid) {
+  // Constant gains: the same numbers to the last bit.
+  v1::EvaluateResponse gains;
+  ASSERT_TRUE(Evaluate(ProjectStarts(Gains(1.2, 0.01, 5, -0.25), 200), &gains).ok());
+  const auto& g = gains.result();
+  EXPECT_EQ(g.summary().median_return(), -17.437666512747235);
+  EXPECT_EQ(g.episodes(0).metrics().episode_return(), -15.003559143397075);
+  EXPECT_EQ(g.episodes(3).metrics().episode_return(), -61.94456816631078);
+  EXPECT_EQ(g.episodes(22).metrics().episode_return(), -135.1400959561479);
+
+  // Checkpoints: the actor's float32 forward pass runs on one observation
+  // here and on a batch of episodes there, which rounds differently
+  // (about 1e-7 relative in the returns).
+  auto near = [](double a, double b) { return std::abs(a - b) <= 1e-6 * std::abs(b); };
+  v1::Policy actor;
+  actor.set_checkpoint(ReadFile(std::string(AEROPILOT_SOURCE_DIR) +
+                                "/docs/data/policies/aeropilot_seed1_final_actor.apck"));
+  v1::EvaluateResponse learned;
+  ASSERT_TRUE(Evaluate(ProjectStarts(actor, 200), &learned).ok());
+  const auto& l = learned.result();
+  EXPECT_TRUE(near(l.summary().median_return(), -12.567655031540735)) << l.summary().median_return();
+  for (const auto& [i, ret] : std::vector<std::pair<int, double>>{
+           {0, -6.492468000786684}, {1, -8.350639719308107}, {2, -3.7585295171024256},
+           {22, -80.08547305673702}}) {
+    EXPECT_TRUE(near(l.episodes(i).metrics().episode_return(), ret))
+        << i << ": " << l.episodes(i).metrics().episode_return() << " vs " << ret;
+    EXPECT_EQ(l.episodes(i).options().seed(), 1000000u + i);
+  }
+
+  // The literal paper recipe's actor diverges on most starts: |alpha| past
+  // 60 deg charges -10 per step not flown, every reward floored at -10.
+  actor.set_checkpoint(ReadFile(std::string(AEROPILOT_SOURCE_DIR) +
+                                "/docs/data/policies/paper_seed1_final_actor.apck"));
+  v1::EvaluateResponse paper;
+  ASSERT_TRUE(Evaluate(ProjectStarts(actor, 13), &paper).ok());
+  const auto& e1 = paper.result().episodes(1).metrics();
+  EXPECT_TRUE(e1.terminated());
+  EXPECT_TRUE(near(e1.episode_return(), -1866.216521968229)) << e1.episode_return();
+  EXPECT_EQ(paper.result().episodes(12).metrics().episode_return(), -2000.0);
+  EXPECT_TRUE(paper.result().episodes(12).metrics().terminated());
+}
+
+TEST_F(EvalServiceTest, TheDivergenceOptionsEndTheEpisodeInTheSim) {
+  // K_g of the wrong sign: alpha runs away. Without a limit of its own the
+  // scenario gets the evaluator's 90 deg; a tighter one ends it sooner and
+  // charges diverged_step_reward for every step not flown.
+  v1::EvaluateRequest req;
+  *req.mutable_policy() = Gains(1.2, 0.01, 5, 0.5);
+  auto* s = req.add_scenarios();
+  s->set_alpha0_deg(0);
+  s->set_mach0(3);
+  s->set_h0_m(10000);
+  req.set_include_trajectories(true);
+  v1::EvaluateResponse by_default, tight;
+  ASSERT_TRUE(Evaluate(req, &by_default).ok());
+  const auto& d = by_default.result().episodes(0);
+  ASSERT_TRUE(d.metrics().terminated());
+  EXPECT_FALSE(d.metrics().stable());
+  EXPECT_GT(std::abs(d.trajectory().states(d.trajectory().states_size() - 1).alpha()),
+            30.0 * sim::kDegToRad);
+  s->set_alpha_limit_deg(30);
+  s->set_diverged_step_reward(-1000);
+  ASSERT_TRUE(Evaluate(req, &tight).ok());
+  const auto& t = tight.result().episodes(0);
+  ASSERT_TRUE(t.metrics().terminated());
+  const int flown = t.trajectory().gains_size();
+  EXPECT_LT(flown, d.trajectory().gains_size());
+  EXPECT_LT(t.metrics().episode_return(), -1000.0 * (200 - flown));
+  for (const auto& st : t.trajectory().states()) {
+    EXPECT_LE(std::abs(st.alpha()), 30.0 * sim::kDegToRad);
+  }
 }
 
 }  // namespace

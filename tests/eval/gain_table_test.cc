@@ -1,5 +1,6 @@
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -15,7 +16,7 @@ const std::string kCommitted =
     std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv";
 
 TEST(BaselineTable, RegenerationEqualsTheCommittedFile) {
-  const auto committed = ReadGainTableCsv(kCommitted);
+  const auto committed = ReadGainTableCsv(kCommitted).value();
   const auto fresh = DesignBaselineTable(BaselineDesignSpec{}, 2);
   ASSERT_EQ(committed.size(), fresh.size());
   // The file holds 9 significant digits; allow for rounding and for
@@ -39,7 +40,7 @@ TEST(BaselineTable, RegenerationEqualsTheCommittedFile) {
 }
 
 TEST(BaselineTable, MostOfTheGridMeetsTheMargins) {
-  const auto rows = ReadGainTableCsv(kCommitted);
+  const auto rows = ReadGainTableCsv(kCommitted).value();
   int meets = 0;
   for (const auto& r : rows) {
     meets += r.meets_margins;
@@ -56,7 +57,7 @@ GainTable TwoByTwo() {
   for (int a = 0; a < 2; ++a)
     for (int m = 0; m < 2; ++m)
       for (int h = 0; h < 2; ++h) g.push_back({1.0 + a, 0.01 * (1 + m), 10.0 * (1 + h), -0.5});
-  return GainTable({0, 10}, {2, 4}, {6000, 10000}, g);
+  return GainTable::Make({0, 10}, {2, 4}, {6000, 10000}, g).value();
 }
 
 TEST(GainTable, InterpolatesTrilinearlyAndClampsOutside) {
@@ -77,21 +78,37 @@ TEST(GainTable, InterpolatesTrilinearlyAndClampsOutside) {
 }
 
 TEST(GainTable, BadInputNamesTheField) {
-  auto msg = [](auto f) {
-    try {
-      f();
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+  auto msg = [](const absl::StatusOr<GainTable>& t) {
+    EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+    return std::string(t.status().message());
   };
-  EXPECT_EQ(msg([] { GainTable({0, 0}, {2}, {6000}, {{}, {}}); }),
+  EXPECT_EQ(msg(GainTable::Make({0, 0}, {2}, {6000}, {{}, {}})),
             "abs_alpha_deg: must be strictly increasing");
-  EXPECT_EQ(msg([] { GainTable({0}, {2}, {6000}, {{}, {}}); }),
+  EXPECT_EQ(msg(GainTable::Make({0}, {2}, {6000}, {{}, {}})),
             "gains: has 2 entries, the grid needs 1");
-  EXPECT_EQ(msg([] { GainTable({0}, {2}, {6000}, {{1, 0.01, NAN, -1}}); }),
+  EXPECT_EQ(msg(GainTable::Make({0}, {2}, {6000}, {{1, 0.01, NAN, -1}})),
             "gains[0].k_i: must be finite");
-  EXPECT_EQ(msg([] { GainTable({0}, {}, {6000}, {}); }), "mach: must not be empty");
+  EXPECT_EQ(msg(GainTable::Make({0}, {}, {6000}, {})), "mach: must not be empty");
+}
+
+TEST(GainTable, CsvErrorsNameTheFileAndLine) {
+  EXPECT_EQ(ReadGainTableCsv("/nonexistent/table.csv").status().code(), absl::StatusCode::kNotFound);
+  const std::string path = std::string(AEROPILOT_BINARY_DIR) + "/gain_table_bad.csv";
+  {
+    std::ofstream f(path);
+    f << "# comment\nheader\n0,2,6000,1,0.01,5,-0.25,10,12,60,1\n0,3,6000,1,0.01,x5,-0.25,10,12,60,1\n";
+  }
+  const auto bad = ReadGainTableCsv(path);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(bad.status().message(), path + ":4: bad number 'x5'");
+  {
+    std::ofstream f(path);
+    f << "header\n0,2,6000\n";
+  }
+  EXPECT_EQ(ReadGainTableCsv(path).status().message(), path + ":2: expected 11 columns, got 3");
+  std::remove(path.c_str());
+  EXPECT_EQ(WriteGainTableCsv("/nonexistent/out.csv", {}, {}).code(),
+            absl::StatusCode::kPermissionDenied);
 }
 
 TEST(GainTable, CsvRoundTrip) {
@@ -108,10 +125,10 @@ TEST(GainTable, CsvRoundTrip) {
         rows.push_back(r);
       }
   const std::string path = std::string(AEROPILOT_BINARY_DIR) + "/gain_table_roundtrip.csv";
-  WriteGainTableCsv(path, rows, {"test"});
-  const auto back = ReadGainTableCsv(path);
+  ASSERT_TRUE(WriteGainTableCsv(path, rows, {"test"}).ok());
+  const auto back = ReadGainTableCsv(path).value();
   ASSERT_EQ(back.size(), rows.size());
-  const GainTable t = TableFromRows(back);
+  const GainTable t = TableFromRows(back).value();
   EXPECT_DOUBLE_EQ(t.At(5 * sim::kDegToRad, 3.0, 6000).k_g, -3.3);
   EXPECT_EQ(back[1].meets_margins, true);
   EXPECT_EQ(back[2].meets_margins, false);

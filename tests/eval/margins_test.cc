@@ -23,7 +23,7 @@ TEST(Margins, ConstantGainsLinearCrossCheckMatchesSpec) {
   const sim::AirframeModel model;
   for (const SpecMargins& s : {SpecMargins{6000, 15.95, 62.4}, SpecMargins{8000, 18.40, 64.2},
                                SpecMargins{10000, 20.98, 64.8}}) {
-    const LinearCrossCheck c = LinearMarginsAtPostStepTrim(p, model, s.h, MarginOptions{});
+    const LinearCrossCheck c = LinearMarginsAtPostStepTrim(p, model, s.h, MarginOptions{}).value();
     EXPECT_TRUE(c.margins.closed_loop_stable);
     EXPECT_NEAR(c.margins.gm_db, s.gm_db, 0.5) << s.h;
     EXPECT_NEAR(c.margins.pm_deg, s.pm_deg, 2.0) << s.h;
@@ -68,7 +68,7 @@ TEST(Margins, SettlingWigglesAreNotInstability) {
 }
 
 TEST(Margins, BaselinePassesAtSixEightTenKilometres) {
-  const auto p = LoadBaselinePolicy(kTable);
+  const auto p = LoadBaselinePolicy(kTable).value();
   for (double h : {6000.0, 8000.0, 10000.0}) {
     const HeightMarginResult m = ComputeMargins(*p, h, MarginOptions{});
     EXPECT_TRUE(m.gm_pass) << h << ": " << m.gm_db;
@@ -88,6 +88,60 @@ TEST(Margins, UnstableGainsHaveNoMargin) {
   EXPECT_FALSE(m.nominal_stable);
   EXPECT_FALSE(m.gm_pass);
   EXPECT_FALSE(m.pm_pass);
+}
+
+TEST(Margins, TheNominalTrialIsTheSimsEpisode) {
+  // Same start, same integrator: the unperturbed trial flies exactly what
+  // sim::Episode flies with the same gains and substeps.
+  const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
+  MarginOptions o;
+  const sim::Episode start = MarginStart(8000, o);
+  const BrokenLoopResponse r = SimulateBrokenLoop(p, start, o, {1.0, 0.0});
+  ASSERT_FALSE(r.diverged);
+  sim::EpisodeConfig c = start.config();
+  c.max_steps = static_cast<int>(r.t.size()) - 1;
+  sim::Episode ep;
+  ep.Reset(c);
+  const double gains[4] = {1.2, 0.01, 5, -0.25};
+  for (size_t k = 0; k < r.t.size(); ++k) {
+    ASSERT_EQ(ep.Snapshot().az, r.az[k]) << k;
+    ASSERT_EQ(ep.state()[sim::kDelta], r.delta[k]) << k;
+    if (!ep.done()) ep.Step(gains);
+  }
+}
+
+// Counts its queries; gains constant.
+class CountingPolicy final : public GainPolicy {
+ public:
+  sim::Gains GainsFor(std::span<const double> obs) const override {
+    EXPECT_EQ(obs.size(), 3u);
+    ++calls;
+    return {1.2, 0.01, 5, -0.25};
+  }
+  std::string Label() const override { return "counting"; }
+  mutable int calls = 0;
+};
+
+TEST(Margins, ThePolicyIsAskedOncePerDecision) {
+  for (int interval : {1, 7, 10}) {
+    const CountingPolicy p;
+    MarginOptions o;
+    o.decision_interval = interval;
+    const BrokenLoopResponse r = SimulateBrokenLoop(p, MarginStart(8000, o), o, {1.0, 0.0});
+    const int steps = static_cast<int>(r.t.size()) - 1;
+    EXPECT_EQ(p.calls, (steps + interval - 1) / interval) << interval;
+  }
+}
+
+TEST(Margins, NoTrimNoLinearCrossCheck) {
+  // K_A = 0: the integrator never sees a_z, there is no steady pull-up.
+  const ConstantGainPolicy p({1.2, 0.0, 5, -0.25});
+  const auto c = LinearMarginsAtPostStepTrim(p, sim::AirframeModel{}, 8000, MarginOptions{});
+  EXPECT_EQ(c.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(c.status().message(), "closed-loop trim: K_A = 0 has no steady pull-up");
+  const HeightMarginResult m = ComputeMargins(p, 8000, MarginOptions{});
+  EXPECT_FALSE(m.linear_ok);
+  EXPECT_EQ(m.linear_error, "closed-loop trim: K_A = 0 has no steady pull-up");
 }
 
 TEST(Margins, StopsWhenAsked) {

@@ -89,8 +89,8 @@ TEST(PolePlacement, UnitDcGainOfTheNonlinearTrim) {
   const GainTableRow row = DesignAtPoint(model, 0.0, 3.0, 10000.0, spec);
   ASSERT_TRUE(row.meets_margins);
   const auto gains = [&](double) { return row.gains; };
-  const TrimPoint a = TrimClosedLoop(model, gains, 1.0, 3.0, 10000.0);
-  const TrimPoint b = TrimClosedLoop(model, gains, 3.0, 3.0, 10000.0);
+  const TrimPoint a = TrimClosedLoop(model, gains, 1.0, 3.0, 10000.0).value();
+  const TrimPoint b = TrimClosedLoop(model, gains, 3.0, 3.0, 10000.0).value();
   EXPECT_NEAR((b.az - a.az) / 2.0, 1.0, 2e-3);
 }
 
@@ -112,7 +112,7 @@ TEST(PolePlacement, DesignMeetsItsMarginsAndIsTheFastest) {
 TEST(LinearModel, GainMarginIsWhereAnEigenvalueCrosses) {
   sim::AirframeModel model;
   const sim::Gains g{1.2, 0.01, 5, -0.25};
-  const TrimPoint t = TrimClosedLoop(model, [&](double) { return g; }, 100.0, 3.0, 6000.0);
+  const TrimPoint t = TrimClosedLoop(model, [&](double) { return g; }, 100.0, 3.0, 6000.0).value();
   const BrokenLoop loop = MakeBrokenLoop(Linearise(model, t), model.actuator, g);
   const LinearMarginResult m = ComputeLinearMargins(loop);
   ASSERT_TRUE(m.closed_loop_stable);

@@ -24,7 +24,12 @@ int main(int argc, char** argv) {
     const aeropilot::eval::BaselineDesignSpec spec;
     const auto start = std::chrono::steady_clock::now();
     const auto rows = aeropilot::eval::DesignBaselineTable(spec, threads);
-    aeropilot::eval::WriteGainTableCsv(out, rows, aeropilot::eval::BaselineTableComments(spec));
+    const absl::Status written =
+        aeropilot::eval::WriteGainTableCsv(out, rows, aeropilot::eval::BaselineTableComments(spec));
+    if (!written.ok()) {
+      std::fprintf(stderr, "aeropilot-baseline-table: %s\n", std::string(written.message()).c_str());
+      return 1;
+    }
     int meets = 0;
     for (const auto& r : rows) meets += r.meets_margins;
     const double s =
