@@ -27,7 +27,7 @@ RUN apt-get update -q \
 ARG AEROPILOT_MARCH=x86-64-v2
 ARG JOBS=2
 # The programs the image ships (CMake target = binary name).
-ARG AEROPILOT_PROGRAMS="aeropilot-env-server aeropilot-eval-server aeropilot-train aeropilot-policy-eval aeropilot-health-probe aeropilot-env-stats aeropilot-evaluate"
+ARG AEROPILOT_PROGRAMS="aeropilot-env-server aeropilot-eval-server aeropilot-train aeropilot-health-probe aeropilot-env-stats aeropilot-evaluate"
 WORKDIR /src
 COPY . /src
 RUN cmake -S /src -B /build -DCMAKE_BUILD_TYPE=Release \

@@ -17,6 +17,3 @@ target_link_libraries(aeropilot_trainer PUBLIC aeropilot_ddpg aeropilot_proto ae
 
 add_executable(aeropilot-train main.cc)
 target_link_libraries(aeropilot-train PRIVATE aeropilot_trainer)
-
-add_executable(aeropilot-policy-eval policy_eval_main.cc)
-target_link_libraries(aeropilot-policy-eval PRIVATE aeropilot_trainer)

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <future>
-#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -107,25 +106,27 @@ absl::StatusOr<int> DecisionInterval(const v1::Policy& p, const GainPolicy& poli
 
 // How the scenario's episodes end: its divergence options (over the
 // defaults'), validated and resolved by the sim; an unset alpha_limit_deg
-// is the evaluator's default.
+// is the evaluator's default. A bad value is named where it was set.
 absl::Status ApplyDivergence(const v1::EpisodeOptions& scenario, const v1::EpisodeOptions* defaults,
                              const std::string& prefix, sim::EpisodeConfig* config) {
-  auto pick = [&](bool (v1::EpisodeOptions::*has)() const,
-                  double (v1::EpisodeOptions::*get)() const) -> std::optional<double> {
-    if ((scenario.*has)()) return (scenario.*get)();
-    if (defaults && (defaults->*has)()) return (defaults->*get)();
-    return std::nullopt;
-  };
   sim::EpisodeRequest r;
-  r.alpha_limit_deg = pick(&v1::EpisodeOptions::has_alpha_limit_deg,
-                           &v1::EpisodeOptions::alpha_limit_deg)
-                          .value_or(kDefaultAlphaLimitDeg);
-  r.reward_floor =
-      pick(&v1::EpisodeOptions::has_reward_floor, &v1::EpisodeOptions::reward_floor);
-  r.diverged_step_reward = pick(&v1::EpisodeOptions::has_diverged_step_reward,
-                                &v1::EpisodeOptions::diverged_step_reward);
-  const std::string err = sim::ValidateEpisodeRequest(r);
-  if (!err.empty()) return Invalid(prefix + "." + err);
+  r.alpha_limit_deg = kDefaultAlphaLimitDeg;
+  auto take = [&](const v1::EpisodeOptions& o, const std::string& where) -> absl::Status {
+    sim::EpisodeRequest set;
+    if (o.has_alpha_limit_deg()) set.alpha_limit_deg = o.alpha_limit_deg();
+    if (o.has_reward_floor()) set.reward_floor = o.reward_floor();
+    if (o.has_diverged_step_reward()) set.diverged_step_reward = o.diverged_step_reward();
+    const std::string err = sim::ValidateEpisodeRequest(set);
+    if (!err.empty()) return Invalid(where + "." + err);
+    if (set.alpha_limit_deg) r.alpha_limit_deg = set.alpha_limit_deg;
+    if (set.reward_floor) r.reward_floor = set.reward_floor;
+    if (set.diverged_step_reward) r.diverged_step_reward = set.diverged_step_reward;
+    return absl::OkStatus();
+  };
+  if (defaults) {
+    if (absl::Status st = take(*defaults, "defaults"); !st.ok()) return st;
+  }
+  if (absl::Status st = take(scenario, prefix); !st.ok()) return st;
   const sim::EpisodeConfig resolved = sim::ResolveEpisodeConfig(r, config->seed);
   config->alpha_limit_rad = resolved.alpha_limit_rad;
   config->reward_floor = resolved.reward_floor;

@@ -5,7 +5,9 @@
 
 RESULTS_DIR/<name>/seed<S>/ are aeropilot-train directories (episodes.csv,
 summary.json, eval_final.json, eval_best.json); RESULTS_DIR/baselines/*.json
-are aeropilot-policy-eval reports of constant gains. The per-episode optimum
+are reports of constant gains. Every eval_*.json is an `aeropilot-evaluate
+--episodes` report of EvalService (summary statistics from the server, one
+entry per start); only the low-q corner / rest split is counted here. The per-episode optimum
 comes from docs/data/gain_fit_200.json (same 200 starts). Prints a Markdown
 table and writes a compact JSON of the numbers.
 """
@@ -67,6 +69,34 @@ def load(path):
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+LOW_Q_CORNER = "M0 < 2.5 and h0 > 11500 m"
+
+
+def tracks(e):
+    """docs/baselines.md: not diverged and |a_z(2 s) - a_zc| < 20 % of |a_zc|."""
+    return not e["terminated"] and e["final_error_pct"] is not None and e["final_error_pct"] < 20.0
+
+
+def load_eval(path):
+    """An aeropilot-evaluate --episodes report with the table's derived numbers."""
+    rep = load(path)
+    if rep is None:
+        return None
+    eps = rep["per_episode"]
+    ret = np.array([e["return"] for e in eps])
+    corner = np.array([e["mach0"] < 2.5 and e["h0_m"] > 11500 for e in eps])
+    return {"median_return": rep["median_return"],
+            "mean_return": rep["metrics"]["episode_return"]["mean"],
+            "fraction_stable": rep["fraction_stable"],
+            "fraction_tracking": float(np.mean([tracks(e) for e in eps])),
+            "decision_interval": rep["decision_interval"],
+            "low_q_corner": {"definition": LOW_Q_CORNER, "count": int(corner.sum()),
+                             "median_return": float(np.median(ret[corner])) if corner.any() else float("nan")},
+            "rest": {"count": int((~corner).sum()),
+                     "median_return": float(np.median(ret[~corner])) if (~corner).any() else float("nan")},
+            "episodes": eps}
+
+
 def main(argv):
     results, figdir = pathlib.Path(argv[1]), pathlib.Path(argv[2])
     summary_path = pathlib.Path(argv[3]) if len(argv) > 3 else None
@@ -98,8 +128,8 @@ def main(argv):
 
     # Policy quality on the 200 evaluation starts.
     table, numbers = [], {}
-    base = {"textbook (1.2, 0.01, 5, -0.25)": load(results / "baselines" / "textbook.json"),
-            "best constant vector (1.096, 0.0092, 8.84, -0.256)": load(results / "baselines" / "best_constant.json")}
+    base = {"textbook (1.2, 0.01, 5, -0.25)": load_eval(results / "baselines" / "textbook.json"),
+            "best constant vector (1.096, 0.0092, 8.84, -0.256)": load_eval(results / "baselines" / "best_constant.json")}
     for label, rep in base.items():
         if rep:
             table.append((label, "-", rep["median_return"], rep["mean_return"], rep["fraction_stable"],
@@ -118,7 +148,7 @@ def main(argv):
     per_start = {}
     for name in names:
         for which in ("final", "best"):
-            reps = [(d, load(d / f"eval_{which}.json")) for d in runs(results, name)]
+            reps = [(d, load_eval(d / f"eval_{which}.json")) for d in runs(results, name)]
             reps = [(d, r) for d, r in reps if r]
             if not reps:
                 continue

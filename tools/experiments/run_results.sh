@@ -1,14 +1,16 @@
 #!/bin/bash
 # Runs the training experiments of docs/results.md against a local env server
-# and evaluates every run on the project's 200 evaluation starts (seeds
-# 1000000..1000199, apart from all training seeds).
+# and evaluates every run through a local eval server (EvalService, with
+# aeropilot-evaluate) on the project's 200 evaluation starts (env seeds
+# 1000000..1000199, apart from all training seeds; the trainer's divergence
+# rule: |alpha| > 60 deg, rewards floored at -10, -10 per step not flown).
 #   tools/experiments/run_results.sh [BUILD_DIR] [OUT_DIR] [GROUP...]
 # GROUP: default paper ablations variants baselines (all when none given).
 # DEFAULT_SEEDS / PAPER_SEEDS choose the seeds of those groups (default 1..5),
 # ABLATION_SEEDS those of the ablations (default 1), ABLATIONS which ones (default all),
 # VARIANT_SEEDS those of the variants (default 1).
 # Each run writes OUT_DIR/<name>/seed<S>/ (the trainer's outputs) plus
-# eval_final.json and eval_best.json (aeropilot-policy-eval).
+# eval_final.json and eval_best.json (aeropilot-evaluate --episodes).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -19,18 +21,32 @@ groups=${*:-"baselines default paper ablations variants"}
 bin=$build/bin
 mkdir -p "$out"
 
-# A private env server on a free port, stopped on exit.
-log=$out/env-server.log
-"$bin/aeropilot-env-server" --address 127.0.0.1:0 > "$out/env-server.out" 2> "$log" &
-server_pid=$!
-trap 'kill $server_pid 2>/dev/null; wait $server_pid 2>/dev/null || true' EXIT
-for _ in $(seq 50); do
-  target=$(grep -o '127.0.0.1:[0-9]*' "$out/env-server.out" || true)
-  [ -n "$target" ] && break
-  sleep 0.1
-done
-[ -n "$target" ] || { echo "env server did not start (see $log)"; exit 1; }
-echo "env server at $target"
+# A private env server and eval server on free ports, stopped on exit.
+pids=()
+trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null; wait "$p" 2>/dev/null || true; done' EXIT
+address=""
+start_server() {  # program name; sets $address to its HOST:PORT
+  "$bin/$1" --address 127.0.0.1:0 > "$out/$2.out" 2> "$out/$2.log" &
+  pids+=($!)
+  address=""
+  for _ in $(seq 50); do
+    address=$(grep -ho 'listening on 127.0.0.1:[0-9]*' "$out/$2.out" "$out/$2.log" | head -1 | cut -d' ' -f3)
+    [ -n "$address" ] && break
+    sleep 0.1
+  done
+  [ -n "$address" ] || { echo "$1 did not start (see $out/$2.log)"; exit 1; }
+}
+start_server aeropilot-env-server env-server
+target=$address
+start_server aeropilot-eval-server eval-server
+eval_target=$address
+echo "env server at $target, eval server at $eval_target"
+
+evaluate() {  # out.json policy flags... (aeropilot-evaluate's defaults are the project's starts)
+  local json=$1; shift
+  "$bin/aeropilot-evaluate" --address "$eval_target" --count 200 --seed 1000000 --episodes \
+    --timeout-s 600 --out "$json" "$@"
+}
 
 train() {  # name config seed [flags...]
   local name=$1 config=$2 seed=$3; shift 3
@@ -43,8 +59,8 @@ train() {  # name config seed [flags...]
   tail -1 "$dir/train.log"
   if grep -q '"action_mode": "gains"' "$dir/final_actor.apck" 2>/dev/null || \
      head -c 4000 "$dir/final_actor.apck" | grep -q '"action_mode":"gains"'; then
-    "$bin/aeropilot-policy-eval" --target "$target" --policy "$dir/final_actor.apck" --out "$dir/eval_final.json"
-    "$bin/aeropilot-policy-eval" --target "$target" --policy "$dir/best_actor.apck" --out "$dir/eval_best.json"
+    evaluate "$dir/eval_final.json" --checkpoint "$dir/final_actor.apck"
+    evaluate "$dir/eval_best.json" --checkpoint "$dir/best_actor.apck"
   fi
 }
 
@@ -52,11 +68,10 @@ for group in $groups; do
   case $group in
     baselines)
       mkdir -p "$out/baselines"
-      "$bin/aeropilot-policy-eval" --target "$target" --gains 1.2,0.01,5,-0.25 --out "$out/baselines/textbook.json"
+      evaluate "$out/baselines/textbook.json" --gains 1.2,0.01,5,-0.25
       # The best single constant-gain vector of docs/baselines.md (aeropilot-gain-fit).
-      "$bin/aeropilot-policy-eval" --target "$target" \
-        --gains 1.096179020735217,0.009199828271947588,8.840776950745418,-0.2561644015625705 \
-        --out "$out/baselines/best_constant.json"
+      evaluate "$out/baselines/best_constant.json" \
+        --gains 1.096179020735217,0.009199828271947588,8.840776950745418,-0.2561644015625705
       ;;
     default)
       for s in ${DEFAULT_SEEDS:-1 2 3 4 5}; do train aeropilot aeropilot.yaml $s; done

@@ -31,6 +31,9 @@ def _parser():
                    help="random scenarios in the response figure")
     p.add_argument("--bundle-samples", type=int, default=40,
                    help="samples drawn in the uncertainty bundle figure")
+    p.add_argument("--decision-interval", type=int, default=None,
+                   help="control steps each decision is held, for every policy "
+                        "(default: each policy's own; a checkpoint records it)")
     p.add_argument("--timeout", type=float, default=600.0, help="deadline of each call [s]")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     return p
@@ -42,7 +45,9 @@ def _file_name(name):
 
 def main(argv=None):
     args = _parser().parse_args(argv)
-    for flag, value in (("--count", args.count), ("--samples", args.samples)):
+    for flag, value in (("--count", args.count), ("--samples", args.samples),
+                        ("--decision-interval",
+                         1 if args.decision_interval is None else args.decision_interval)):
         if value < 1:
             print(f"aeropilot-eval: {flag}: must be at least 1", file=sys.stderr)
             return 2
@@ -51,6 +56,9 @@ def main(argv=None):
     except ValueError as e:
         print(f"aeropilot-eval: {e}", file=sys.stderr)
         return 2
+    if args.decision_interval is not None:
+        for s in specs:
+            s.proto.decision_interval = args.decision_interval
     seen = {}
     for s in specs:  # unique labels
         n = seen.get(s.name, 0)
@@ -62,7 +70,8 @@ def main(argv=None):
     client = EvalClient(args.target, timeout_s=args.timeout, progress=not args.quiet)
     out = {"target": args.target, "generated_by": "aeropilot-eval",
            "settings": {"count": args.count, "seed": args.seed, "samples": args.samples,
-                        "uncertainty": args.uncertainty, "heights_m": args.heights},
+                        "uncertainty": args.uncertainty, "heights_m": args.heights,
+                        "decision_interval": args.decision_interval},
            "policies": {}}
     shown, fig_list = {}, []
     try:
@@ -71,10 +80,16 @@ def main(argv=None):
             rb = client.robustness(s.proto, samples=args.samples, uncertainty=args.uncertainty,
                                    seed=args.seed)
             mg = client.margins(s.proto, heights_m=args.heights)
-            entry = {"spec": s.text, "evaluate": report.summary_dict(ev.summary),
+            entry = {"spec": s.text, "decision_interval": ev.decision_interval,
+                     "evaluate": dict(report.summary_dict(ev.summary),
+                                      decision_interval=ev.decision_interval,
+                                      default_alpha_limit_deg=ev.default_alpha_limit_deg),
                      "robustness": dict(report.summary_dict(rb.summary),
-                                        uncertainty=rb.uncertainty),
-                     "margins": report.margins_list(mg)}
+                                        uncertainty=rb.uncertainty,
+                                        decision_interval=rb.decision_interval,
+                                        default_alpha_limit_deg=rb.default_alpha_limit_deg),
+                     "margins": report.margins_list(mg),
+                     "margins_decision_interval": mg.decision_interval}
             out["policies"][s.name] = entry
             # Figures: the same few scenarios for every policy, a bundle, margins.
             shown[s.name] = client.evaluate(s.proto, count=args.figure_scenarios,

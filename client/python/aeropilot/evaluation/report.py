@@ -12,6 +12,7 @@ METRICS = [
     ("steady_state_error_pct", "ss error [%]"),
     ("peak_abs_delta_rad", "peak abs delta [rad]"),
     ("peak_abs_delta_dot_rad_s", "peak abs delta_dot [rad/s]"),
+    ("final_error_pct", "final error [%]"),
 ]
 
 
@@ -67,6 +68,11 @@ def _fmt(x, digits=3):
     return f"{x:.{digits}g}"
 
 
+def _alpha_limit(report):
+    limits = {p["evaluate"]["default_alpha_limit_deg"] for p in report["policies"].values()}
+    return ", ".join(f"{x:g}" for x in sorted(limits)) or "-"
+
+
 def markdown(report, figures):
     lines = ["# aeropilot evaluation report", ""]
     s = report["settings"]
@@ -74,9 +80,13 @@ def markdown(report, figures):
               f"{s['seed']}); Robustness: {s['samples']} samples, +-{100 * s['uncertainty']:.0f} % "
               f"on the nine coefficients at alpha0 0, Mach 3, 10 km; Margins at "
               f"{', '.join(f'{h / 1000:g} km' for h in s['heights_m'])} (Mach 3, alpha0 0, "
-              "100 m/s^2 step). Medians; 'never' = the time does not occur.", ""]
+              "100 m/s^2 step). Medians; 'never' = the time does not occur. An episode ends "
+              "as diverged (not stable) when its state stops being finite or |alpha| exceeds "
+              f"{_alpha_limit(report)} deg (the evaluator's default limit); each policy's gains "
+              "are held for its decision interval (control steps of 0.01 s).", ""]
     lines += ["## Every policy against every metric", ""]
-    head = ["policy", "stable", *[h for _, h in METRICS], "robust stable", "robust return"]
+    head = ["policy", "decision interval", "stable", *[h for _, h in METRICS], "robust stable",
+            "robust return"]
     heights = s["heights_m"]
     head += [f"GM {h / 1000:g} km [dB]" for h in heights] + [f"PM {h / 1000:g} km [deg]"
                                                               for h in heights]
@@ -84,7 +94,7 @@ def markdown(report, figures):
     lines.append("|" + "---|" * len(head))
     for name, p in report["policies"].items():
         ev, rb = p["evaluate"], p["robustness"]
-        row = [f"`{name}`", f"{100 * ev['fraction_stable']:.1f} %"]
+        row = [f"`{name}`", str(p["decision_interval"]), f"{100 * ev['fraction_stable']:.1f} %"]
         row += [_fmt(ev["metrics"][m]["median"]) for m, _ in METRICS]
         row += [f"{100 * rb['fraction_stable']:.1f} %", _fmt(rb["median_return"])]
         by_h = {m["height_m"]: m for m in p["margins"]}
