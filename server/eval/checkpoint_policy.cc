@@ -1,6 +1,6 @@
 #include "server/eval/checkpoint_policy.h"
 
-#include "server/sim/closed_loop.h"
+#include "server/sim/observation.h"
 
 namespace aeropilot::eval {
 

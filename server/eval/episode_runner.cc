@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <span>
 #include <cmath>
 
 #include "server/eval/oscillation.h"

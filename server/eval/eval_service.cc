@@ -86,14 +86,6 @@ absl::Status CheckRange(const std::string& field, double v, double lo, double hi
   return Invalid(s.str());
 }
 
-absl::StatusOr<std::shared_ptr<const GainPolicy>> PolicyFor(const v1::Policy& p,
-                                                            const EvalServiceOptions& options) {
-  std::string err;
-  auto policy = MakePolicy(p, options.baseline, options.allow_checkpoint_paths, &err);
-  if (!policy) return Invalid(err);
-  return policy;
-}
-
 // The request's decision interval, else the policy's own.
 absl::StatusOr<int> DecisionInterval(const v1::Policy& p, const GainPolicy& policy) {
   if (!p.has_decision_interval()) return policy.decision_interval();
@@ -104,43 +96,22 @@ absl::StatusOr<int> DecisionInterval(const v1::Policy& p, const GainPolicy& poli
   return static_cast<int>(p.decision_interval());
 }
 
-// How the scenario's episodes end: its divergence options (over the
-// defaults'), validated and resolved by the sim; an unset alpha_limit_deg
-// is the evaluator's default. A bad value is named where it was set.
-absl::Status ApplyDivergence(const v1::EpisodeOptions& scenario, const v1::EpisodeOptions* defaults,
-                             const std::string& prefix, sim::EpisodeConfig* config) {
-  sim::EpisodeRequest r;
-  r.alpha_limit_deg = kDefaultAlphaLimitDeg;
-  auto take = [&](const v1::EpisodeOptions& o, const std::string& where) -> absl::Status {
-    sim::EpisodeRequest set;
-    if (o.has_alpha_limit_deg()) set.alpha_limit_deg = o.alpha_limit_deg();
-    if (o.has_reward_floor()) set.reward_floor = o.reward_floor();
-    if (o.has_diverged_step_reward()) set.diverged_step_reward = o.diverged_step_reward();
-    const std::string err = sim::ValidateEpisodeRequest(set);
-    if (!err.empty()) return Invalid(where + "." + err);
-    if (set.alpha_limit_deg) r.alpha_limit_deg = set.alpha_limit_deg;
-    if (set.reward_floor) r.reward_floor = set.reward_floor;
-    if (set.diverged_step_reward) r.diverged_step_reward = set.diverged_step_reward;
-    return absl::OkStatus();
-  };
-  if (defaults) {
-    if (absl::Status st = take(*defaults, "defaults"); !st.ok()) return st;
+// The evaluator's own rule on top of the protocol's conversion: a scenario
+// whose options (and defaults) set no alpha_limit_deg ends at the evaluator's
+// default limit, converted by the sim as a set limit would be.
+absl::StatusOr<sim::EpisodeConfig> ResolveWithEvalDefaults(const v1::EpisodeOptions& scenario,
+                                                           const v1::EpisodeOptions* defaults,
+                                                           uint64_t request_seed, uint64_t index,
+                                                           const std::string& prefix) {
+  absl::StatusOr<sim::EpisodeConfig> config =
+      ResolveScenario(scenario, defaults, request_seed, index, prefix);
+  if (!config.ok()) return config.status();
+  if (!scenario.has_alpha_limit_deg() && !(defaults && defaults->has_alpha_limit_deg())) {
+    sim::EpisodeRequest limit;
+    limit.alpha_limit_deg = kDefaultAlphaLimitDeg;
+    config->alpha_limit_rad = sim::ResolveEpisodeConfig(limit, config->seed).alpha_limit_rad;
   }
-  if (absl::Status st = take(scenario, prefix); !st.ok()) return st;
-  const sim::EpisodeConfig resolved = sim::ResolveEpisodeConfig(r, config->seed);
-  config->alpha_limit_rad = resolved.alpha_limit_rad;
-  config->reward_floor = resolved.reward_floor;
-  config->diverged_step_reward = resolved.diverged_step_reward;
-  return absl::OkStatus();
-}
-
-absl::Status ResolveAll(const v1::EpisodeOptions& scenario, const v1::EpisodeOptions* defaults,
-                        uint64_t request_seed, uint64_t index, const std::string& prefix,
-                        sim::EpisodeConfig* config) {
-  const std::string err =
-      ResolveScenario(scenario, defaults, request_seed, index, prefix, config);
-  if (!err.empty()) return Invalid(err);
-  return ApplyDivergence(scenario, defaults, prefix, config);
+  return config;
 }
 
 }  // namespace
@@ -169,7 +140,8 @@ grpc::Status EvalServiceImpl::Margins(grpc::ServerContext* ctx, const v1::Margin
 absl::Status EvalServiceImpl::RunEvaluate(grpc::ServerContext* ctx,
                                           const v1::EvaluateRequest* req,
                                           grpc::ServerWriter<v1::EvaluateResponse>* writer) const {
-  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy = PolicyFor(req->policy(), options_);
+  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy =
+      MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
   if (!policy.ok()) return policy.status();
   absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
   if (!interval.ok()) return interval.status();
@@ -196,10 +168,10 @@ absl::Status EvalServiceImpl::RunEvaluate(grpc::ServerContext* ctx,
     const auto& sc = explicit_scenarios ? req->scenarios(i) : empty;
     const std::string prefix =
         explicit_scenarios ? "scenarios[" + std::to_string(i) + "]" : "defaults";
-    if (absl::Status st = ResolveAll(sc, &req->defaults(), req->seed(), i, prefix, &configs[i]);
-        !st.ok()) {
-      return st;
-    }
+    absl::StatusOr<sim::EpisodeConfig> config =
+        ResolveWithEvalDefaults(sc, &req->defaults(), req->seed(), i, prefix);
+    if (!config.ok()) return config.status();
+    configs[i] = *std::move(config);
   }
   std::vector<EpisodeRun> runs;
   const absl::Status st =
@@ -224,7 +196,8 @@ absl::Status EvalServiceImpl::RunEvaluate(grpc::ServerContext* ctx,
 absl::Status EvalServiceImpl::RunRobustness(
     grpc::ServerContext* ctx, const v1::RobustnessRequest* req,
     grpc::ServerWriter<v1::RobustnessResponse>* writer) const {
-  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy = PolicyFor(req->policy(), options_);
+  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy =
+      MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
   if (!policy.ok()) return policy.status();
   absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
   if (!interval.ok()) return interval.status();
@@ -260,11 +233,10 @@ absl::Status EvalServiceImpl::RunRobustness(
   std::vector<sim::EpisodeConfig> configs(n);
   for (uint32_t i = 0; i < n; ++i) {
     const size_t j = i % scenarios.size();
-    if (absl::Status st = ResolveAll(scenarios[j], nullptr, req->seed(), i,
-                                     "scenarios[" + std::to_string(j) + "]", &configs[i]);
-        !st.ok()) {
-      return st;
-    }
+    absl::StatusOr<sim::EpisodeConfig> config = ResolveWithEvalDefaults(
+        scenarios[j], nullptr, req->seed(), i, "scenarios[" + std::to_string(j) + "]");
+    if (!config.ok()) return config.status();
+    configs[i] = *std::move(config);
     configs[i].aero_scale = DrawAeroScale(SeedFor(~req->seed(), i), u);
   }
   std::vector<EpisodeRun> runs;
@@ -291,7 +263,8 @@ absl::Status EvalServiceImpl::RunRobustness(
 absl::Status EvalServiceImpl::RunMargins(grpc::ServerContext* ctx,
                                          const v1::MarginsRequest* req,
                                          grpc::ServerWriter<v1::MarginsResponse>* writer) const {
-  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy = PolicyFor(req->policy(), options_);
+  absl::StatusOr<std::shared_ptr<const GainPolicy>> policy =
+      MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
   if (!policy.ok()) return policy.status();
   absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
   if (!interval.ok()) return interval.status();

@@ -1,13 +1,14 @@
 #include "server/eval/margins.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <limits>
 
 #include "server/eval/oscillation.h"
 #include "server/sim/closed_loop.h"
 #include "server/sim/constants.h"
+#include "server/sim/initial_state.h"
+#include "server/sim/observation.h"
 
 namespace aeropilot::eval {
 namespace {
@@ -47,30 +48,16 @@ bool Finite(const sim::PlantState& x) {
 }
 
 sim::Gains GainsAtState(const GainPolicy& policy, const sim::PlantState& x) {
-  std::array<double, sim::kGainsObservationSize> obs;
-  sim::GainsObservation(x, obs);
-  return policy.GainsFor(obs);
+  return policy.GainsFor(sim::ObserveGains(x));
 }
 
 }  // namespace
 
-sim::Episode MarginStart(double h0_m, const MarginOptions& o) {
-  sim::EpisodeConfig c;
-  c.alpha0_rad = o.alpha0_rad;
-  c.mach0 = o.mach0;
-  c.h0_m = h0_m;
-  c.command_mps2 = o.command_mps2;
-  c.substeps = o.substeps;
-  sim::Episode ep;
-  ep.Reset(c);
-  return ep;
-}
-
-BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Episode& start,
-                                      const MarginOptions& o, const LoopPerturbation& p) {
+BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
+                                      double h0_m, const MarginOptions& o,
+                                      const LoopPerturbation& p) {
   BrokenLoopResponse r;
-  const sim::AirframeModel& model = start.model();
-  sim::PlantState x = start.state();
+  sim::PlantState x = sim::LevelFlightState(o.alpha0_rad, o.mach0, h0_m);
   const int steps = static_cast<int>(std::lround(o.duration_s / sim::kControlDt));
   const double h = sim::kControlDt / o.substeps;
   r.t.reserve(steps + 1);
@@ -178,11 +165,11 @@ absl::StatusOr<LinearCrossCheck> LinearMarginsAtPostStepTrim(const GainPolicy& p
 HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const MarginOptions& o,
                                   const std::atomic<bool>* stop,
                                   const std::function<void()>& on_trial) {
-  const sim::Episode start = MarginStart(h0_m, o);
+  const sim::AirframeModel model;
   HeightMarginResult res;
   res.height_m = h0_m;
   auto trial = [&](const LoopPerturbation& p, double* f = nullptr) {
-    BrokenLoopResponse r = SimulateBrokenLoop(policy, start, o, p);
+    BrokenLoopResponse r = SimulateBrokenLoop(policy, model, h0_m, o, p);
     const bool unstable = IsUnstable(r, f);
     if (on_trial) on_trial();
     return std::make_pair(unstable, std::move(r));
@@ -192,7 +179,7 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
   res.nominal_stable = !nominal.first;
   res.nominal = std::move(nominal.second);
   absl::StatusOr<LinearCrossCheck> linear =
-      LinearMarginsAtPostStepTrim(policy, start.model(), h0_m, o);
+      LinearMarginsAtPostStepTrim(policy, model, h0_m, o);
   res.linear_ok = linear.ok();
   if (linear.ok()) {
     res.linear = *linear;

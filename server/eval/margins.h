@@ -14,7 +14,7 @@
 #include "absl/status/statusor.h"
 #include "server/eval/gain_policy.h"
 #include "server/eval/linear_model.h"
-#include "server/sim/episode.h"
+#include "server/sim/airframe.h"
 
 namespace aeropilot::eval {
 
@@ -52,17 +52,13 @@ struct BrokenLoopResponse {
   double analysis_from_s = 0.5;
 };
 
-// The episode a margin trial starts from: sim::Episode reset at (alpha0,
-// Mach0, h0_m) with the options' command and substeps, so the initial state
-// and the model are the sim's.
-sim::Episode MarginStart(double h0_m, const MarginOptions& options);
-
-// One trial: from start's state, the three-loop closed loop with the
-// perturbation at the actuator input, integrated by the sim's RK4; the
-// policy is asked every decision_interval control steps with the gains-mode
-// observation (sim::GainsObservation).
-BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Episode& start,
-                                      const MarginOptions& options,
+// One trial: from the sim's initial state (sim::LevelFlightState at alpha0,
+// Mach0, h0_m), the three-loop closed loop with the perturbation at the
+// actuator input, integrated by the sim's RK4 (sim::Rk4Step); the policy is
+// asked every decision_interval control steps with the gains-mode
+// observation (sim::ObserveGains).
+BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
+                                      double h0_m, const MarginOptions& options,
                                       const LoopPerturbation& perturbation);
 
 // Half-cycle amplitudes of delta_dot below this [rad/s] are not an

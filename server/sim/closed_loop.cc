@@ -85,11 +85,4 @@ void AdvanceClosedLoop(const AirframeModel& model, const ControlInput& u, double
   for (int i = 0; i < substeps; ++i) Rk4Step(model, u, h, x);
 }
 
-int GainsObservation(const PlantState& x, std::span<double> out) {
-  out[0] = x[kAlpha];
-  out[1] = x[kMach];
-  out[2] = x[kH];
-  return kGainsObservationSize;
-}
-
 }  // namespace aeropilot::sim

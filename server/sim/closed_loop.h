@@ -3,7 +3,6 @@
 #pragma once
 
 #include <functional>
-#include <span>
 
 #include "server/sim/airframe.h"
 #include "server/sim/autopilot.h"
@@ -49,11 +48,5 @@ using FinOffsetAt = std::function<double(double t)>;
 // Rk4Step bit for bit.
 void Rk4Step(const AirframeModel& model, const ControlInput& u, double t, double h,
              const FinOffsetAt& fin_offset_at, PlantState& x);
-
-// The gains-mode observation (alpha [rad], M, h [m]) of state x, the three
-// numbers a gain policy is queried with; Episode::Observe returns the same
-// in gains mode (tests/sim pins the two together). `out` holds >= 3.
-int GainsObservation(const PlantState& x, std::span<double> out);
-inline constexpr int kGainsObservationSize = 3;
 
 }  // namespace aeropilot::sim

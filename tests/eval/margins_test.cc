@@ -7,6 +7,7 @@
 #include "server/eval/gain_policy.h"
 #include "server/eval/margins.h"
 #include "server/eval/gain_table.h"
+#include "server/sim/episode.h"
 
 namespace aeropilot::eval {
 namespace {
@@ -95,10 +96,14 @@ TEST(Margins, TheNominalTrialIsTheSimsEpisode) {
   // sim::Episode flies with the same gains and substeps.
   const ConstantGainPolicy p({1.2, 0.01, 5, -0.25});
   MarginOptions o;
-  const sim::Episode start = MarginStart(8000, o);
-  const BrokenLoopResponse r = SimulateBrokenLoop(p, start, o, {1.0, 0.0});
+  const BrokenLoopResponse r = SimulateBrokenLoop(p, sim::AirframeModel{}, 8000, o, {1.0, 0.0});
   ASSERT_FALSE(r.diverged);
-  sim::EpisodeConfig c = start.config();
+  sim::EpisodeConfig c;
+  c.alpha0_rad = o.alpha0_rad;
+  c.mach0 = o.mach0;
+  c.h0_m = 8000;
+  c.command_mps2 = o.command_mps2;
+  c.substeps = o.substeps;
   c.max_steps = static_cast<int>(r.t.size()) - 1;
   sim::Episode ep;
   ep.Reset(c);
@@ -127,7 +132,7 @@ TEST(Margins, ThePolicyIsAskedOncePerDecision) {
     const CountingPolicy p;
     MarginOptions o;
     o.decision_interval = interval;
-    const BrokenLoopResponse r = SimulateBrokenLoop(p, MarginStart(8000, o), o, {1.0, 0.0});
+    const BrokenLoopResponse r = SimulateBrokenLoop(p, sim::AirframeModel{}, 8000, o, {1.0, 0.0});
     const int steps = static_cast<int>(r.t.size()) - 1;
     EXPECT_EQ(p.calls, (steps + interval - 1) / interval) << interval;
   }

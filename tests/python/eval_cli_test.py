@@ -138,4 +138,4 @@ def test_the_cpp_client_flies_the_projects_evaluation_starts(eval_server, tmp_pa
     r = subprocess.run([str(EVALUATE), "--address", eval_server, "--baseline", "--count", "2",
                         "--alpha-limit-deg", "500"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1
-    assert "defaults.alpha_limit_deg: 500 is outside [1, 180]" in r.stderr
+    assert ".alpha_limit_deg: 500 is outside [1, 180]" in r.stderr

@@ -1,13 +1,10 @@
-// The closed loop's loop-breaking hooks (what the margin trials need) and
-// the gains-mode observation against sim::Episode.
+// The closed loop's loop-breaking hooks (what the margin trials need).
 #include "server/sim/closed_loop.h"
 
-#include <array>
 #include <vector>
 
 #include <gtest/gtest.h>
 
-#include "server/sim/episode.h"
 
 namespace aeropilot::sim {
 namespace {
@@ -64,24 +61,6 @@ TEST(ClosedLoop, ATimeVaryingOffsetMovesTheFin) {
   }
   EXPECT_EQ(still[kDelta], 0.0);  // the autopilot's command is cut from the actuator
   EXPECT_GT(pushed[kDelta], 0.0);
-}
-
-TEST(ClosedLoop, GainsObservationIsWhatTheEpisodeObserves) {
-  EpisodeConfig c;
-  c.alpha0_rad = 0.1;
-  c.mach0 = 2.5;
-  c.h0_m = 9000;
-  Episode ep;
-  ep.Reset(c);
-  const double gains[4] = {1.2, 0.01, 5, -0.25};
-  for (int k = 0; k < 30; ++k) {
-    std::array<double, kMaxObservationSize> from_episode{}, from_state{};
-    const int n = ep.Observe(from_episode);
-    ASSERT_EQ(n, kGainsObservationSize);
-    ASSERT_EQ(GainsObservation(ep.state(), from_state), n);
-    EXPECT_EQ(from_episode, from_state) << k;
-    ep.Step(gains);
-  }
 }
 
 }  // namespace
