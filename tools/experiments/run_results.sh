@@ -30,7 +30,7 @@ start_server() {  # program name; sets $address to its HOST:PORT
   pids+=($!)
   address=""
   for _ in $(seq 50); do
-    address=$(grep -ho 'listening on 127.0.0.1:[0-9]*' "$out/$2.out" "$out/$2.log" | head -1 | cut -d' ' -f3)
+    address=$(grep -aho 'listening on 127.0.0.1:[0-9]*' "$out/$2.out" "$out/$2.log" | head -1 | cut -d' ' -f3 || true)
     [ -n "$address" ] && break
     sleep 0.1
   done
