@@ -108,7 +108,7 @@ TEST(EvalEcho, EchoedOptionsReproduceTheEpisodeInTheEvaluatorAndTheEnv) {
     if (index % 4 == 2) scenario.set_alpha_limit_deg(30.0);
     const auto config = eval::ResolveScenario(scenario, &defaults, 99, index, "scenarios[0]");
     ASSERT_TRUE(config.ok()) << config.status();
-    const eval::EpisodeRun run = eval::RunEpisode(policy, *config, true);
+    const eval::EpisodeRun run = eval::RunEpisode(policy, *config, 1, true);
     v1::EpisodeEvaluation evaluation;
     eval::FillEpisode(*config, run, false, &evaluation);
     const v1::EpisodeOptions& echoed = evaluation.options();
@@ -117,7 +117,7 @@ TEST(EvalEcho, EchoedOptionsReproduceTheEpisodeInTheEvaluatorAndTheEnv) {
     const auto again = eval::ResolveScenario(echoed, nullptr, 12345, 777, "scenarios[1]");
     ASSERT_TRUE(again.ok()) << again.status();
     EXPECT_TRUE(BitEqual(again->alpha0_rad, config->alpha0_rad));
-    const eval::EpisodeRun rerun = eval::RunEpisode(policy, *again, true);
+    const eval::EpisodeRun rerun = eval::RunEpisode(policy, *again, 1, true);
     EXPECT_TRUE(BitEqual(rerun.metrics.episode_return, run.metrics.episode_return));
     ASSERT_EQ(rerun.states.size(), run.states.size());
     for (size_t k = 0; k < run.states.size(); ++k) {
