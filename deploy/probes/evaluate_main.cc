@@ -197,8 +197,10 @@ int main(int argc, char** argv) {
         {"reward_floor", reward_floor},
         {"diverged_step_reward", diverged_step_reward}}},
       {"episodes", summary.episodes()},
+      {"diverged", summary.diverged()},
       {"fraction_stable", summary.fraction_stable()},
       {"median_return", summary.median_return()}};
+  // Over the episodes that did not diverge ("diverged" of them left out).
   for (const auto& m : summary.metrics()) {
     out["metrics"][m.metric()] = {{"median", m.median()}, {"p10", m.p10()}, {"p90", m.p90()},
                                   {"worst", m.worst()},   {"mean", m.mean()}};

@@ -94,11 +94,16 @@ BatchSummary Summarise(const std::vector<EpisodeRun>& runs) {
   BatchSummary s;
   s.episodes = runs.size();
   if (runs.empty()) return s;
-  std::vector<double> ret, rise, over, under, settle, sse, pd, pdd, fin;
+  std::vector<double> all_returns, ret, rise, over, under, settle, sse, pd, pdd, fin;
   size_t stable = 0;
   for (const auto& r : runs) {
     const auto& m = r.metrics;
     stable += m.stable;
+    all_returns.push_back(m.episode_return);
+    if (m.terminated) {
+      ++s.diverged;
+      continue;
+    }
     ret.push_back(m.episode_return);
     rise.push_back(m.step.rise_time_s);
     over.push_back(m.step.overshoot_pct);
@@ -119,7 +124,8 @@ BatchSummary Summarise(const std::vector<EpisodeRun>& runs) {
                Stats("peak_abs_delta_rad", pd, false),
                Stats("peak_abs_delta_dot_rad_s", pdd, false),
                Stats("final_error_pct", fin, false)};
-  s.median_return = s.metrics[0].median;
+  std::sort(all_returns.begin(), all_returns.end());
+  s.median_return = Quantile(all_returns, 0.5);
   return s;
 }
 

@@ -42,14 +42,16 @@ struct MetricStats {
 
 struct BatchSummary {
   size_t episodes = 0;
-  double fraction_stable = 0;
-  double median_return = 0;
-  std::vector<MetricStats> metrics;  // in EpisodeMetrics field order
+  size_t diverged = 0;         // terminated by the sim
+  double fraction_stable = 0;  // over all episodes
+  double median_return = 0;    // over all episodes, divergence charges included
+  std::vector<MetricStats> metrics;  // in EpisodeMetrics field order, diverged ones left out
 };
 
-// Percentiles by linear interpolation between order statistics; `worst` is
-// the lowest return and the largest of every other metric; `mean` over the
-// finite values.
+// Percentiles by linear interpolation between order statistics, over the
+// episodes that did not diverge (NaN if none); `worst` is the lowest return
+// and the largest of every other metric; `mean` over the finite values.
+// median_return alone is over every episode.
 BatchSummary Summarise(const std::vector<EpisodeRun>& runs);
 
 }  // namespace aeropilot::eval

@@ -151,6 +151,7 @@ void FillEpisode(const sim::EpisodeConfig& config, const EpisodeRun& run, bool w
 
 void FillSummary(const BatchSummary& s, v1::EvaluationSummary* out) {
   out->set_episodes(static_cast<uint32_t>(s.episodes));
+  out->set_diverged(static_cast<uint32_t>(s.diverged));
   out->set_fraction_stable(s.fraction_stable);
   out->set_median_return(s.median_return);
   for (const auto& m : s.metrics) {

@@ -1,4 +1,5 @@
 #include <atomic>
+#include <cmath>
 
 #include <gtest/gtest.h>
 
@@ -92,6 +93,41 @@ TEST(Evaluate, DivergingGainsAreUnstable) {
   sim::EpisodeConfig c;
   const EpisodeRun r = RunEpisode(p, c, 1, false);
   EXPECT_FALSE(r.metrics.stable);
+}
+
+EpisodeRun RunWith(double ret, bool terminated, double settling_s) {
+  EpisodeRun r;
+  r.metrics.episode_return = ret;
+  r.metrics.terminated = terminated;
+  r.metrics.stable = !terminated;
+  r.metrics.step.settling_time_s = settling_s;
+  return r;
+}
+
+TEST(Summarise, DivergedEpisodesAreCountedBesideTheMetricsNotInThem) {
+  // Two flown episodes and two the sim terminated (charged, with absurd times).
+  const std::vector<EpisodeRun> runs = {RunWith(-10, false, 0.5), RunWith(-20, false, 0.7),
+                                        RunWith(-2000, true, 1e300), RunWith(-6e142, true, 1e300)};
+  const BatchSummary s = Summarise(runs);
+  EXPECT_EQ(s.episodes, 4u);
+  EXPECT_EQ(s.diverged, 2u);
+  EXPECT_DOUBLE_EQ(s.fraction_stable, 0.5);
+  const MetricStats& ret = s.metrics[0];
+  ASSERT_EQ(ret.metric, "episode_return");
+  EXPECT_DOUBLE_EQ(ret.median, -15.0);
+  EXPECT_DOUBLE_EQ(ret.worst, -20.0);
+  EXPECT_DOUBLE_EQ(ret.mean, -15.0);
+  const MetricStats& settle = s.metrics[4];
+  ASSERT_EQ(settle.metric, "settling_time_s");
+  EXPECT_DOUBLE_EQ(settle.worst, 0.7);
+  // The headline median stays over every episode, charges included.
+  EXPECT_DOUBLE_EQ(s.median_return, 0.5 * (-20.0 + -2000.0));
+  // Nothing flown to the end: no statistics, still the count.
+  const BatchSummary none = Summarise({RunWith(-2000, true, 1), RunWith(-1900, true, 1)});
+  EXPECT_EQ(none.diverged, 2u);
+  EXPECT_TRUE(std::isnan(none.metrics[0].median));
+  EXPECT_TRUE(std::isnan(none.metrics[0].worst));
+  EXPECT_DOUBLE_EQ(none.median_return, -1950.0);
 }
 
 TEST(ParallelFor, StopsHandingOutWork) {

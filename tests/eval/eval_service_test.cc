@@ -515,6 +515,19 @@ TEST_F(EvalServiceTest, ProjectStartsScoreAsTheRemovedPolicyEvaluatorDid) {
   EXPECT_TRUE(near(e1.episode_return(), -1866.216521968229)) << e1.episode_return();
   EXPECT_EQ(paper.result().episodes(12).metrics().episode_return(), -2000.0);
   EXPECT_TRUE(paper.result().episodes(12).metrics().terminated());
+  // The diverged ones are counted beside the metrics, not in them.
+  uint32_t terminated = 0;
+  double worst_flown = 0;
+  for (const auto& e : paper.result().episodes()) {
+    if (e.metrics().terminated()) {
+      ++terminated;
+    } else {
+      worst_flown = std::min(worst_flown, e.metrics().episode_return());
+    }
+  }
+  EXPECT_GT(terminated, 3u);
+  EXPECT_EQ(paper.result().summary().diverged(), terminated);
+  EXPECT_EQ(paper.result().summary().metrics(0).worst(), worst_flown);
 }
 
 TEST_F(EvalServiceTest, TheDivergenceOptionsEndTheEpisodeInTheSim) {

@@ -7,7 +7,10 @@ RESULTS_DIR/<name>/seed<S>/ are aeropilot-train directories (episodes.csv,
 summary.json, eval_final.json, eval_best.json); RESULTS_DIR/baselines/*.json
 are reports of constant gains. Every eval_*.json is an `aeropilot-evaluate
 --episodes` report of EvalService (summary statistics from the server, one
-entry per start); only the low-q corner / rest split is counted here. The per-episode optimum
+entry per start); only the low-q corner / rest split is counted here. The
+median return is over all starts (a diverged one with its divergence charge);
+the mean return, as every metric statistic of the server, over the starts
+that did not diverge ("diverged" of them). The per-episode optimum
 comes from docs/data/gain_fit_200.json (same 200 starts). Prints a Markdown
 table and writes a compact JSON of the numbers.
 """
@@ -88,6 +91,7 @@ def load_eval(path):
     return {"median_return": rep["median_return"],
             "mean_return": rep["metrics"]["episode_return"]["mean"],
             "fraction_stable": rep["fraction_stable"],
+            "diverged": rep["diverged"],
             "fraction_tracking": float(np.mean([tracks(e) for e in eps])),
             "decision_interval": rep["decision_interval"],
             "low_q_corner": {"definition": LOW_Q_CORNER, "count": int(corner.sum()),

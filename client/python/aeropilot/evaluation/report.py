@@ -24,6 +24,7 @@ def finite_or_none(x):
 def summary_dict(summary):
     return {
         "episodes": summary.episodes,
+        "diverged": summary.diverged,  # left out of the metrics' statistics
         "median_return": finite_or_none(summary.median_return),
         "fraction_stable": summary.fraction_stable,
         "metrics": {m.metric: {"median": finite_or_none(m.median), "p10": finite_or_none(m.p10),
@@ -80,13 +81,15 @@ def markdown(report, figures):
               f"{s['seed']}); Robustness: {s['samples']} samples, +-{100 * s['uncertainty']:.0f} % "
               f"on the nine coefficients at alpha0 0, Mach 3, 10 km; Margins at "
               f"{', '.join(f'{h / 1000:g} km' for h in s['heights_m'])} (Mach 3, alpha0 0, "
-              "100 m/s^2 step). Medians; 'never' = the time does not occur. An episode ends "
+              "100 m/s^2 step). Medians over the episodes that did not diverge (the diverged "
+              "ones counted beside them; the robust return over all); 'never' = the time does "
+              "not occur. An episode ends "
               "as diverged (not stable) when its state stops being finite or |alpha| exceeds "
               f"{_alpha_limit(report)} deg (the evaluator's default limit); each policy's gains "
               "are held for its decision interval (control steps of 0.01 s).", ""]
     lines += ["## Every policy against every metric", ""]
-    head = ["policy", "decision interval", "stable", *[h for _, h in METRICS], "robust stable",
-            "robust return"]
+    head = ["policy", "decision interval", "stable", "diverged", *[h for _, h in METRICS],
+            "robust stable", "robust diverged", "robust return"]
     heights = s["heights_m"]
     head += [f"GM {h / 1000:g} km [dB]" for h in heights] + [f"PM {h / 1000:g} km [deg]"
                                                               for h in heights]
@@ -94,9 +97,11 @@ def markdown(report, figures):
     lines.append("|" + "---|" * len(head))
     for name, p in report["policies"].items():
         ev, rb = p["evaluate"], p["robustness"]
-        row = [f"`{name}`", str(p["decision_interval"]), f"{100 * ev['fraction_stable']:.1f} %"]
+        row = [f"`{name}`", str(p["decision_interval"]), f"{100 * ev['fraction_stable']:.1f} %",
+               f"{ev['diverged']} of {ev['episodes']}"]
         row += [_fmt(ev["metrics"][m]["median"]) for m, _ in METRICS]
-        row += [f"{100 * rb['fraction_stable']:.1f} %", _fmt(rb["median_return"])]
+        row += [f"{100 * rb['fraction_stable']:.1f} %", f"{rb['diverged']} of {rb['episodes']}",
+                _fmt(rb["median_return"])]
         by_h = {m["height_m"]: m for m in p["margins"]}
         for key, passed in (("gm_db", "gm_pass"), ("pm_deg", "pm_pass")):
             for h in heights:
