@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "server/eval/oscillation.h"
@@ -52,6 +53,40 @@ sim::Gains GainsAtState(const GainPolicy& policy, const sim::PlantState& x) {
 }
 
 }  // namespace
+
+void JudgePhaseMargin(const MarginOptions& o, HeightMarginResult* res) {
+  std::string why;
+  auto add = [&](const std::string& reason) { why += (why.empty() ? "" : "; ") + reason; };
+  if (!res->pm_frequency_from_oscillation) {
+    add("its frequency was not read from an oscillating run");
+  }
+  if (!(res->pm_deg <= 180.0)) add("it exceeds 180 deg");
+  const double linear_delay = res->linear.margins.critical_delay_s;
+  if (res->linear_ok && std::isfinite(linear_delay) && linear_delay > 0.0 &&
+      std::isfinite(res->critical_delay_s) && res->critical_delay_s > 0.0) {
+    const double ratio = std::max(res->critical_delay_s / linear_delay,
+                                  linear_delay / res->critical_delay_s);
+    if (ratio > kMaxCriticalDelayRatio) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "the nonlinear and linear critical delays differ by a factor %.3g (> %g)",
+                    ratio, kMaxCriticalDelayRatio);
+      add(buf);
+    }
+  }
+  res->pm_reliable = why.empty();
+  res->pm_unreliable_reason = why;
+  if (res->pm_reliable) {
+    res->pm_pass = res->pm_deg > o.min_pm_deg;
+    res->pm_verdict_basis = "nonlinear";
+  } else if (res->linear_ok) {
+    res->pm_pass = res->linear.margins.pm_deg > o.min_pm_deg;
+    res->pm_verdict_basis = "linear (nonlinear PM unreliable: " + why + ")";
+  } else {
+    res->pm_pass = false;
+    res->pm_verdict_basis = "none (nonlinear PM unreliable: " + why + "; no linear cross-check)";
+  }
+}
 
 BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
                                       double h0_m, const MarginOptions& o,
@@ -119,13 +154,18 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
   return r;
 }
 
-bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz) {
+bool IsUnstable(const BrokenLoopResponse& r, const BrokenLoopResponse* nominal,
+                double* frequency_hz, bool* from_oscillation) {
   OscillationOptions o;
   o.from_t = r.analysis_from_s;
   o.amplitude_floor = kMarginOscillationFloor;
   o.min_half_cycles = 6;
   o.max_quiet_at_end_s = kMarginQuietAtEndS;
-  const OscillationAnalysis a = AnalyseOscillation(r.fine_t, r.fine_delta_dot, o);
+  const OscillationAnalysis a =
+      nominal ? AnalyseDeviation(r.fine_t, r.fine_delta_dot, nominal->fine_t,
+                                 nominal->fine_delta_dot, o, kMarginMinGrowthPerS)
+              : AnalyseOscillation(r.fine_t, r.fine_delta_dot, o);
+  if (from_oscillation) *from_oscillation = a.frequency_hz > 0.0;
   if (frequency_hz) {
     *frequency_hz = a.frequency_hz;
     if (*frequency_hz == 0.0 && r.fine_t.size() > 1) {
@@ -168,16 +208,18 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
   const sim::AirframeModel model;
   HeightMarginResult res;
   res.height_m = h0_m;
-  auto trial = [&](const LoopPerturbation& p, double* f = nullptr) {
+  // The unperturbed loop is judged on its own response; every perturbed
+  // trial on its departure from that one.
+  res.nominal = SimulateBrokenLoop(policy, model, h0_m, o, {1.0, 0.0});
+  res.nominal_stable = !IsUnstable(res.nominal);
+  if (on_trial) on_trial();
+  auto trial = [&](const LoopPerturbation& p, double* f = nullptr, bool* oscillated = nullptr) {
     BrokenLoopResponse r = SimulateBrokenLoop(policy, model, h0_m, o, p);
-    const bool unstable = IsUnstable(r, f);
+    const bool unstable = IsUnstable(r, &res.nominal, f, oscillated);
     if (on_trial) on_trial();
     return std::make_pair(unstable, std::move(r));
   };
 
-  auto nominal = trial({1.0, 0.0});
-  res.nominal_stable = !nominal.first;
-  res.nominal = std::move(nominal.second);
   absl::StatusOr<LinearCrossCheck> linear =
       LinearMarginsAtPostStepTrim(policy, model, h0_m, o);
   res.linear_ok = linear.ok();
@@ -190,6 +232,8 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
     // Unstable as it stands: no margin at all.
     res.critical_gain = 1.0;
     res.gm_db = 0.0;
+    res.pm_reliable = true;  // a fail that needs no frequency
+    res.pm_verdict_basis = "nonlinear: unstable without perturbation";
     return res;
   }
 
@@ -234,46 +278,56 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
   double dlo = 0.0, dhi = 0.005;
   found = false;
   double f_hi = 0.0, f_lo = 0.0;
+  bool osc_hi = false, osc_lo = false;
   bool hi_diverged = false;
   BrokenLoopResponse at_dhi;
   while (dhi <= o.max_delay_s && !Stopped(stop)) {
     double f = 0;
-    auto r = trial({1.0, dhi}, &f);
+    bool oscillated = false;
+    auto r = trial({1.0, dhi}, &f, &oscillated);
     if (r.first) {
       hi_diverged = r.second.diverged;
       at_dhi = std::move(r.second);
       f_hi = f;
+      osc_hi = oscillated;
       found = true;
       break;
     }
     dlo = dhi;
     f_lo = f;
+    osc_lo = oscillated;
     dhi *= 2.0;
   }
   if (found) {
     while (dhi - dlo > o.delay_tolerance_s && !Stopped(stop)) {
       const double mid = 0.5 * (dlo + dhi);
       double f = 0;
-      auto r = trial({1.0, mid}, &f);
+      bool oscillated = false;
+      auto r = trial({1.0, mid}, &f, &oscillated);
       if (r.first) {
         dhi = mid;
         f_hi = f;
+        osc_hi = oscillated;
         hi_diverged = r.second.diverged;
         at_dhi = std::move(r.second);
       } else {
         dlo = mid;
         f_lo = f;
+        osc_lo = oscillated;
       }
     }
     res.critical_delay_s = 0.5 * (dlo + dhi);
-    res.oscillation_hz = (!hi_diverged || f_lo <= 0.0) ? f_hi : f_lo;
+    const bool from_hi = !hi_diverged || f_lo <= 0.0;
+    res.oscillation_hz = from_hi ? f_hi : f_lo;
+    res.oscillation_measured_on = from_hi ? "just-unstable delay run" : "just-stable delay run";
+    res.pm_frequency_from_oscillation = (from_hi ? osc_hi : osc_lo) && res.oscillation_hz > 0.0;
     res.pm_deg = 360.0 * res.oscillation_hz * res.critical_delay_s;
     res.at_critical_delay = std::move(at_dhi);
   } else {
     res.critical_delay_s = kInf;
     res.pm_deg = kInf;
   }
-  res.pm_pass = res.pm_deg > o.min_pm_deg;
+  JudgePhaseMargin(o, &res);
   return res;
 }
 

@@ -68,11 +68,20 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
 inline constexpr double kMarginOscillationFloor = 1e-2;
 // A growing oscillation lasts to the end of the run (see OscillationOptions).
 inline constexpr double kMarginQuietAtEndS = 0.3;
+// A perturbed trial is unstable when its departure from the nominal response
+// grows faster than this [1/s of ln amplitude]: the envelope by more than
+// 5 % per second (docs/eval.md, how it was calibrated).
+inline constexpr double kMarginMinGrowthPerS = 0.05;
 
 // Unstable: diverged, or delta_dot carries a growing oscillation from
-// analysis_from_s on. `frequency_hz` receives the oscillation frequency
-// of that half when non-null.
-bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz = nullptr);
+// analysis_from_s on: its own (nominal == nullptr: the unperturbed loop), or
+// else its difference from the nominal response (AnalyseDeviation), so that
+// a decaying oscillation or the nominal's own ripple is never unstable.
+// `frequency_hz` receives the oscillation frequency when non-null, and
+// `from_oscillation` whether that frequency came from the analysed half
+// having oscillated (false: read from an early, short record instead).
+bool IsUnstable(const BrokenLoopResponse& r, const BrokenLoopResponse* nominal = nullptr,
+                double* frequency_hz = nullptr, bool* from_oscillation = nullptr);
 
 struct LinearCrossCheck {
   TrimPoint trim;
@@ -86,13 +95,30 @@ struct HeightMarginResult {
   double gm_db = 0;
   double critical_delay_s = 0;
   double oscillation_hz = 0;
+  std::string oscillation_measured_on;  // which run f was read from
+  bool pm_frequency_from_oscillation = false;  // that run oscillated in the analysed half
   double pm_deg = 0;
   bool gm_pass = false, pm_pass = false;
+  // JudgePhaseMargin: whether the nonlinear PM can be trusted, why not, and
+  // what pm_pass was decided on ("nonlinear", "linear (...)", "none (...)").
+  bool pm_reliable = false;
+  std::string pm_unreliable_reason, pm_verdict_basis;
   LinearCrossCheck linear;
   bool linear_ok = false;        // false if no post-step trim exists (linear_error says why)
   std::string linear_error;
   BrokenLoopResponse nominal, at_critical_gain, at_critical_delay;
 };
+
+// The nonlinear and linear critical delays may differ by at most this factor
+// for the nonlinear PM to count.
+inline constexpr double kMaxCriticalDelayRatio = 2.0;
+
+// The PM verdict: the nonlinear PM 360 f dt is unreliable, and not counted,
+// when f was not read from an oscillating run, when it exceeds 180 deg, or
+// when the nonlinear and linear critical delays disagree by more than
+// kMaxCriticalDelayRatio; pm_pass then follows the linear PM (if there is a
+// trim), and pm_verdict_basis names the basis.
+void JudgePhaseMargin(const MarginOptions& options, HeightMarginResult* result);
 
 // Stops early (returns what it has) when `stop` becomes true; `on_trial` is
 // called after every simulated trial.

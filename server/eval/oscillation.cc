@@ -56,4 +56,29 @@ OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<cons
   return r;
 }
 
+OscillationAnalysis AnalyseDeviation(std::span<const double> t, std::span<const double> s,
+                                     std::span<const double> nominal_t,
+                                     std::span<const double> nominal, const OscillationOptions& o,
+                                     double min_growth_per_s) {
+  std::vector<double> d;
+  d.reserve(s.size());
+  size_t j = 0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    double n = 0.0;
+    if (!nominal_t.empty()) {
+      while (j + 1 < nominal_t.size() && nominal_t[j + 1] <= t[i]) ++j;
+      if (j + 1 < nominal_t.size() && t[i] > nominal_t[j]) {
+        const double w = (t[i] - nominal_t[j]) / (nominal_t[j + 1] - nominal_t[j]);
+        n = nominal[j] + w * (nominal[j + 1] - nominal[j]);
+      } else {
+        n = nominal[j];
+      }
+    }
+    d.push_back(s[i] - n);
+  }
+  OscillationAnalysis a = AnalyseOscillation(t.first(d.size()), d, o);
+  a.growing = a.growing && a.growth_rate_per_s > min_growth_per_s;
+  return a;
+}
+
 }  // namespace aeropilot::eval

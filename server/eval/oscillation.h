@@ -32,4 +32,15 @@ struct OscillationAnalysis {
 OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<const double> s,
                                        const OscillationOptions& options);
 
+// Growth, not presence: the perturbed signal s (at t) minus the nominal one
+// (at nominal_t, linearly interpolated; the perturbed record may be
+// shorter), analysed as AnalyseOscillation does, is `growing` only if that
+// difference's envelope grows faster than min_growth_per_s (ln amplitude per
+// second). A decaying oscillation, and the nominal response's own ripple
+// carried along by the perturbed one, are never growing.
+OscillationAnalysis AnalyseDeviation(std::span<const double> t, std::span<const double> s,
+                                     std::span<const double> nominal_t,
+                                     std::span<const double> nominal,
+                                     const OscillationOptions& options, double min_growth_per_s);
+
 }  // namespace aeropilot::eval

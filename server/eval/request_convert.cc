@@ -174,6 +174,10 @@ void FillHeightMargins(const HeightMarginResult& r, bool with_responses, v1::Hei
   out->set_critical_gain(r.critical_gain);
   out->set_critical_delay_s(r.critical_delay_s);
   out->set_oscillation_hz(r.oscillation_hz);
+  out->set_oscillation_measured_on(r.oscillation_measured_on);
+  out->set_pm_reliable(r.pm_reliable);
+  out->set_pm_unreliable_reason(r.pm_unreliable_reason);
+  out->set_pm_verdict_basis(r.pm_verdict_basis);
   auto* l = out->mutable_linear();
   if (r.linear_ok) {
     l->set_closed_loop_stable(r.linear.margins.closed_loop_stable);

@@ -326,6 +326,9 @@ TEST_F(EvalServiceTest, MarginsOfTheBaselinePassWithResponses) {
   for (const auto& h : resp.result().heights()) {
     EXPECT_TRUE(h.gm_pass()) << h.height_m();
     EXPECT_TRUE(h.pm_pass()) << h.height_m();
+    EXPECT_TRUE(h.pm_reliable()) << h.pm_unreliable_reason();
+    EXPECT_EQ(h.pm_verdict_basis(), "nonlinear");
+    EXPECT_FALSE(h.oscillation_measured_on().empty());
     EXPECT_TRUE(h.linear().closed_loop_stable());
     EXPECT_EQ(h.nominal_response().t_size(), 301);
     EXPECT_GT(h.delay_response().t_size(), 10);

@@ -74,6 +74,8 @@ TEST(Margins, BaselinePassesAtSixEightTenKilometres) {
     const HeightMarginResult m = ComputeMargins(*p, h, MarginOptions{});
     EXPECT_TRUE(m.gm_pass) << h << ": " << m.gm_db;
     EXPECT_TRUE(m.pm_pass) << h << ": " << m.pm_deg;
+    EXPECT_TRUE(m.pm_reliable) << h << ": " << m.pm_unreliable_reason;
+    EXPECT_EQ(m.pm_verdict_basis, "nonlinear");
     EXPECT_GT(m.gm_db, 6.0);
     EXPECT_GT(m.pm_deg, 45.0);
     // The two methods agree (SPEC: within 0.1 dB and 0.3 deg for its design).
@@ -89,6 +91,7 @@ TEST(Margins, UnstableGainsHaveNoMargin) {
   EXPECT_FALSE(m.nominal_stable);
   EXPECT_FALSE(m.gm_pass);
   EXPECT_FALSE(m.pm_pass);
+  EXPECT_EQ(m.pm_verdict_basis, "nonlinear: unstable without perturbation");
 }
 
 TEST(Margins, TheNominalTrialIsTheSimsEpisode) {
@@ -147,6 +150,59 @@ TEST(Margins, NoTrimNoLinearCrossCheck) {
   const HeightMarginResult m = ComputeMargins(p, 8000, MarginOptions{});
   EXPECT_FALSE(m.linear_ok);
   EXPECT_EQ(m.linear_error, "closed-loop trim: K_A = 0 has no steady pull-up");
+}
+
+// A height's result as ComputeMargins leaves it before the verdict.
+HeightMarginResult Measured(double pm_deg, double f_hz, bool oscillated, double linear_delay_s) {
+  HeightMarginResult r;
+  r.pm_deg = pm_deg;
+  r.oscillation_hz = f_hz;
+  r.critical_delay_s = pm_deg / (360.0 * f_hz);
+  r.pm_frequency_from_oscillation = oscillated;
+  r.linear_ok = true;
+  r.linear.margins.pm_deg = 37.2;
+  r.linear.margins.critical_delay_s = linear_delay_s;
+  return r;
+}
+
+TEST(PhaseMarginVerdict, AReliableNonlinearPmDecides) {
+  HeightMarginResult r = Measured(62.5, 5.53, true, 0.0314);
+  JudgePhaseMargin(MarginOptions{}, &r);
+  EXPECT_TRUE(r.pm_reliable);
+  EXPECT_TRUE(r.pm_pass);
+  EXPECT_EQ(r.pm_verdict_basis, "nonlinear");
+  EXPECT_EQ(r.pm_unreliable_reason, "");
+}
+
+TEST(PhaseMarginVerdict, AJustStableRunThatDidNotOscillateIsFlagged) {
+  // The frequency of a PM of 50 deg came from a run without a sustained
+  // oscillation: not counted; the linear 37.2 deg decides, and fails.
+  HeightMarginResult r = Measured(50.0, 4.0, false, 50.0 / (360.0 * 4.0));
+  JudgePhaseMargin(MarginOptions{}, &r);
+  EXPECT_FALSE(r.pm_reliable);
+  EXPECT_FALSE(r.pm_pass);
+  EXPECT_EQ(r.pm_verdict_basis,
+            "linear (nonlinear PM unreliable: its frequency was not read from an oscillating run)");
+}
+
+TEST(PhaseMarginVerdict, MoreThan180DegreesOrDisagreeingDelaysAreFlagged) {
+  HeightMarginResult r = Measured(241.0, 9.0, true, 241.0 / (360.0 * 9.0));
+  JudgePhaseMargin(MarginOptions{}, &r);
+  EXPECT_FALSE(r.pm_reliable);
+  EXPECT_EQ(r.pm_unreliable_reason, "it exceeds 180 deg");
+  EXPECT_FALSE(r.pm_pass);  // linear 37.2 deg
+  HeightMarginResult d = Measured(60.0, 4.0, true, 3.0 * 60.0 / (360.0 * 4.0));
+  JudgePhaseMargin(MarginOptions{}, &d);
+  EXPECT_FALSE(d.pm_reliable);
+  EXPECT_EQ(d.pm_unreliable_reason,
+            "the nonlinear and linear critical delays differ by a factor 3 (> 2)");
+  d.linear_ok = false;  // nothing to fall back on
+  d.pm_unreliable_reason.clear();
+  d.pm_deg = 200;
+  JudgePhaseMargin(MarginOptions{}, &d);
+  EXPECT_FALSE(d.pm_pass);
+  EXPECT_EQ(d.pm_verdict_basis,
+            "none (nonlinear PM unreliable: it exceeds 180 deg; no linear cross-check)");
 }
 
 TEST(Margins, StopsWhenAsked) {

@@ -1,4 +1,5 @@
 #include <cmath>
+#include <span>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -67,6 +68,83 @@ TEST(Oscillation, BelowTheFloorIsNoOscillation) {
   const auto a = Analyse(0.5, 8.0, 1e-6, 0.0);
   EXPECT_FALSE(a.growing);
   EXPECT_EQ(a.half_cycles, 0);
+}
+
+// Growth, not presence (AnalyseDeviation): a perturbed response against the
+// nominal one, both over 3 s with a slow drift.
+struct Pair {
+  std::vector<double> t, nominal, perturbed;
+};
+Pair Responses(double ripple_amp, double ripple_growth_per_s, double mode_amp, double mode_sigma,
+               double mode_hz) {
+  Pair p;
+  for (int i = 0; i <= 3000; ++i) {
+    const double ti = i * 1e-3;
+    // The nominal response's own ripple (a gain-scheduled policy's ~8 Hz wiggle).
+    const double ripple = ripple_amp * std::exp(ripple_growth_per_s * ti) *
+                          std::sin(2 * M_PI * 8.0 * ti);
+    p.t.push_back(ti);
+    p.nominal.push_back(0.3 * ti + ripple);
+    p.perturbed.push_back(0.3 * ti + ripple +
+                          mode_amp * std::exp(mode_sigma * ti) * std::sin(2 * M_PI * mode_hz * ti));
+  }
+  return p;
+}
+
+OscillationAnalysis Deviation(const Pair& p) {
+  OscillationOptions o;
+  o.from_t = 0.5;
+  o.amplitude_floor = 1e-3;
+  o.min_half_cycles = 6;
+  o.max_quiet_at_end_s = 0.3;
+  return AnalyseDeviation(p.t, p.perturbed, p.t, p.nominal, o, 0.05);
+}
+
+TEST(Deviation, ADecayingOscillationIsNotGrowth) {
+  const auto a = Deviation(Responses(0.0, 0.0, 0.2, -0.8, 5.0));
+  EXPECT_FALSE(a.growing);
+  EXPECT_LT(a.growth_rate_per_s, -0.5);
+}
+
+TEST(Deviation, TheNominalsOwnSustainedRippleIsNotGrowth) {
+  // A sustained ripple whose amplitude creeps up by 1 %/s (rounding of held
+  // gains, a slow Mach change): the test on the signal alone calls it
+  // growing; against the nominal response, which carries it too, it is not.
+  const Pair p = Responses(0.05, 0.01, 0.02, -1.0, 4.0);
+  OscillationOptions alone;
+  alone.from_t = 0.5;
+  alone.amplitude_floor = 1e-3;
+  alone.min_half_cycles = 6;
+  alone.max_quiet_at_end_s = 0.3;
+  EXPECT_TRUE(AnalyseOscillation(p.t, p.perturbed, alone).growing);
+  EXPECT_FALSE(Deviation(p).growing);
+  // A perturbed record that is the nominal one exactly has no deviation.
+  const Pair same = Responses(0.05, 0.01, 0.0, 0.0, 4.0);
+  EXPECT_EQ(Deviation(same).half_cycles, 0);
+}
+
+TEST(Deviation, AGrowingDepartureIsGrowthAndReadsItsFrequency) {
+  const auto a = Deviation(Responses(0.05, 0.0, 0.01, 0.4, 6.0));
+  EXPECT_TRUE(a.growing);
+  EXPECT_NEAR(a.growth_rate_per_s, 0.4, 0.05);
+  EXPECT_NEAR(a.frequency_hz, 6.0, 0.1);
+}
+
+TEST(Deviation, GrowthBelowTheThresholdIsNotGrowth) {
+  // 2 %/s is below the 5 %/s the test asks for; 10 %/s is above.
+  EXPECT_FALSE(Deviation(Responses(0.0, 0.0, 0.05, 0.02, 6.0)).growing);
+  EXPECT_TRUE(Deviation(Responses(0.0, 0.0, 0.05, 0.10, 6.0)).growing);
+}
+
+TEST(Deviation, AShorterPerturbedRecordIsComparedWhereItExists) {
+  const Pair p = Responses(0.05, 0.0, 0.01, 1.0, 6.0);
+  const std::span<const double> t(p.t.data(), 2000), s(p.perturbed.data(), 2000);
+  OscillationOptions o;
+  o.from_t = 0.5;
+  o.amplitude_floor = 1e-3;
+  o.min_half_cycles = 6;
+  o.max_quiet_at_end_s = 0.3;
+  EXPECT_TRUE(AnalyseDeviation(t, s, p.t, p.nominal, o, 0.05).growing);
 }
 
 }  // namespace

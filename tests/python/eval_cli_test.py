@@ -69,6 +69,7 @@ def test_report_has_the_required_keys(eval_server, tmp_path):
         for m in p["margins"]:
             assert set(m) >= {"height_m", "gm_db", "pm_deg", "gm_pass", "pm_pass"}
             assert m["gm_pass"] is True and m["pm_pass"] is True, (name, m)
+            assert m["pm_reliable"] is True and m["pm_verdict_basis"] == "nonlinear", (name, m)
     # The classical design gives up reward for margins: constant gains score better.
     assert (report["policies"]["const"]["evaluate"]["median_return"]
             > report["policies"]["baseline"]["evaluate"]["median_return"])

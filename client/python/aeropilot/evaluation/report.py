@@ -46,6 +46,10 @@ def margins_list(result):
             "critical_gain": finite_or_none(h.critical_gain),
             "critical_delay_s": finite_or_none(h.critical_delay_s),
             "oscillation_hz": h.oscillation_hz,
+            "oscillation_measured_on": h.oscillation_measured_on,
+            "pm_reliable": h.pm_reliable,
+            "pm_unreliable_reason": h.pm_unreliable_reason,
+            "pm_verdict_basis": h.pm_verdict_basis,
             "linear": {"gm_db": finite_or_none(h.linear.gm_db),
                        "pm_deg": finite_or_none(h.linear.pm_deg),
                        "critical_delay_s": finite_or_none(h.linear.critical_delay_s),
@@ -106,14 +110,23 @@ def markdown(report, figures):
         for key, passed in (("gm_db", "gm_pass"), ("pm_deg", "pm_pass")):
             for h in heights:
                 m = by_h.get(h)
+                flag = "" if key == "gm_db" or m is None or m["pm_reliable"] else " unreliable*"
                 row.append("-" if m is None else
-                           f"{_fmt(m[key], 3)} ({_fmt(m['linear'][key], 3)}) "
+                           f"{_fmt(m[key], 3)}{flag} ({_fmt(m['linear'][key], 3)}) "
                            f"{'pass' if m[passed] else 'FAIL'}")
         lines.append("| " + " | ".join(row) + " |")
     lines += ["", "GM > 6 dB and PM > 45 deg pass (the paper's criteria), judged on the "
               "paper's nonlinear method; in parentheses the linear cross-check at the post-step "
               "trim. Where the two differ a lot, the loop's critical oscillation is a "
-              "large-amplitude nonlinear one (docs/eval.md).", ""]
+              "large-amplitude nonlinear one (docs/eval.md). *A nonlinear PM is unreliable, and "
+              "the linear one decides, when its frequency was not read from an oscillating run, "
+              "when it exceeds 180 deg, or when the nonlinear and linear critical delays differ "
+              "by more than a factor 2:", ""]
+    for name, p in report["policies"].items():
+        for m in p["margins"]:
+            if not m["pm_reliable"]:
+                lines.append(f"- `{name}` at {m['height_m'] / 1000:g} km: {m['pm_verdict_basis']}")
+    lines.append("")
     lines += ["## Figures", ""]
     for title, fname in figures:
         lines += [f"### {title}", "", f"![{title}]({fname})", ""]
