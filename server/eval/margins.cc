@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
-#include <stdexcept>
 
 #include "server/eval/oscillation.h"
 #include "server/sim/closed_loop.h"
 #include "server/sim/constants.h"
+#include "server/sim/initial_state.h"
+#include "server/sim/observation.h"
 
 namespace aeropilot::eval {
 namespace {
@@ -46,17 +48,51 @@ bool Finite(const sim::PlantState& x) {
   return true;
 }
 
+sim::Gains GainsAtState(const GainPolicy& policy, const sim::PlantState& x) {
+  return policy.GainsFor(sim::ObserveGains(x));
+}
+
 }  // namespace
+
+void JudgePhaseMargin(const MarginOptions& o, HeightMarginResult* res) {
+  std::string why;
+  auto add = [&](const std::string& reason) { why += (why.empty() ? "" : "; ") + reason; };
+  if (!res->pm_frequency_from_oscillation) {
+    add("its frequency was not read from an oscillating run");
+  }
+  if (!(res->pm_deg <= 180.0)) add("it exceeds 180 deg");
+  const double linear_delay = res->linear.margins.critical_delay_s;
+  if (res->linear_ok && std::isfinite(linear_delay) && linear_delay > 0.0 &&
+      std::isfinite(res->critical_delay_s) && res->critical_delay_s > 0.0) {
+    const double ratio = std::max(res->critical_delay_s / linear_delay,
+                                  linear_delay / res->critical_delay_s);
+    if (ratio > kMaxCriticalDelayRatio) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "the nonlinear and linear critical delays differ by a factor %.3g (> %g)",
+                    ratio, kMaxCriticalDelayRatio);
+      add(buf);
+    }
+  }
+  res->pm_reliable = why.empty();
+  res->pm_unreliable_reason = why;
+  if (res->pm_reliable) {
+    res->pm_pass = res->pm_deg > o.min_pm_deg;
+    res->pm_verdict_basis = "nonlinear";
+  } else if (res->linear_ok) {
+    res->pm_pass = res->linear.margins.pm_deg > o.min_pm_deg;
+    res->pm_verdict_basis = "linear (nonlinear PM unreliable: " + why + ")";
+  } else {
+    res->pm_pass = false;
+    res->pm_verdict_basis = "none (nonlinear PM unreliable: " + why + "; no linear cross-check)";
+  }
+}
 
 BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
                                       double h0_m, const MarginOptions& o,
                                       const LoopPerturbation& p) {
   BrokenLoopResponse r;
-  sim::PlantState x{};
-  x[sim::kAlpha] = o.alpha0_rad;
-  x[sim::kTheta] = o.alpha0_rad;  // level flight, as sim::Episode starts
-  x[sim::kMach] = o.mach0;
-  x[sim::kH] = h0_m;
+  sim::PlantState x = sim::LevelFlightState(o.alpha0_rad, o.mach0, h0_m);
   const int steps = static_cast<int>(std::lround(o.duration_s / sim::kControlDt));
   const double h = sim::kControlDt / o.substeps;
   r.t.reserve(steps + 1);
@@ -81,34 +117,23 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
   const bool delayed = p.delay_s > 0.0;
   DelayLine line(h, static_cast<size_t>(steps) * o.substeps + 2);
   double t = 0.0;
+  // The actuator sees k delta_c(t - delay): the autopilot itself
+  // (integrator included) runs undelayed inside the same RK4, its fin
+  // command cut from the actuator (loop_gain 0) and fed back delayed.
+  const sim::FinOffsetAt delayed_fin = [&](double ts) { return p.gain * line.At(ts - p.delay_s); };
+  const int interval = std::max(1, o.decision_interval);
   for (int k = 0; k < steps; ++k) {
-    u.gains = policy.GainsAt(x[sim::kAlpha], x[sim::kMach], x[sim::kH]);
+    if (k % interval == 0) u.gains = GainsAtState(policy, x);
     for (int s = 0; s < o.substeps; ++s) {
       if (!delayed) {
         u.loop_gain = p.gain;
         u.fin_offset = 0.0;
         sim::Rk4Step(model, u, h, x);
       } else {
-        // The actuator sees k delta_c(t - delay); the autopilot itself
-        // (integrator included) runs undelayed inside the same RK4.
         line.Push(sim::CommandedFin(model, x, u));
-        sim::ControlInput ud = u;
-        ud.loop_gain = 0.0;
-        auto deriv = [&](const sim::PlantState& xs, double ts) {
-          ud.fin_offset = p.gain * line.At(ts - p.delay_s);
-          return sim::ClosedLoopDerivative(model, xs, ud);
-        };
-        sim::PlantState tmp;
-        const sim::PlantState k1 = deriv(x, t);
-        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k1[i];
-        const sim::PlantState k2 = deriv(tmp, t + 0.5 * h);
-        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + 0.5 * h * k2[i];
-        const sim::PlantState k3 = deriv(tmp, t + 0.5 * h);
-        for (int i = 0; i < sim::kStateSize; ++i) tmp[i] = x[i] + h * k3[i];
-        const sim::PlantState k4 = deriv(tmp, t + h);
-        for (int i = 0; i < sim::kStateSize; ++i) {
-          x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        sim::ControlInput cut = u;
+        cut.loop_gain = 0.0;
+        sim::Rk4Step(model, cut, t, h, delayed_fin, x);
       }
       t = (static_cast<double>(k) * o.substeps + s + 1) * h;
       if (!Finite(x) || !(std::abs(x[sim::kAlpha]) < o.divergence_limit_rad) ||
@@ -129,13 +154,18 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
   return r;
 }
 
-bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz) {
+bool IsUnstable(const BrokenLoopResponse& r, const BrokenLoopResponse* nominal,
+                double* frequency_hz, bool* from_oscillation) {
   OscillationOptions o;
   o.from_t = r.analysis_from_s;
   o.amplitude_floor = kMarginOscillationFloor;
   o.min_half_cycles = 6;
   o.max_quiet_at_end_s = kMarginQuietAtEndS;
-  const OscillationAnalysis a = AnalyseOscillation(r.fine_t, r.fine_delta_dot, o);
+  const OscillationAnalysis a =
+      nominal ? AnalyseDeviation(r.fine_t, r.fine_delta_dot, nominal->fine_t,
+                                 nominal->fine_delta_dot, o, kMarginMinGrowthPerS)
+              : AnalyseOscillation(r.fine_t, r.fine_delta_dot, o);
+  if (from_oscillation) *from_oscillation = a.frequency_hz > 0.0;
   if (frequency_hz) {
     *frequency_hz = a.frequency_hz;
     if (*frequency_hz == 0.0 && r.fine_t.size() > 1) {
@@ -151,12 +181,22 @@ bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz) {
   return r.diverged || a.growing;
 }
 
-LinearCrossCheck LinearMarginsAtPostStepTrim(const GainPolicy& policy,
-                                             const sim::AirframeModel& model, double h0_m,
-                                             const MarginOptions& o) {
+absl::StatusOr<LinearCrossCheck> LinearMarginsAtPostStepTrim(const GainPolicy& policy,
+                                                             const sim::AirframeModel& model,
+                                                             double h0_m,
+                                                             const MarginOptions& o) {
+  // The trim freezes Mach and h; the gains are those observed there.
+  auto gains_at = [&](double alpha) {
+    sim::PlantState x{};
+    x[sim::kAlpha] = alpha;
+    x[sim::kMach] = o.mach0;
+    x[sim::kH] = h0_m;
+    return GainsAtState(policy, x);
+  };
+  absl::StatusOr<TrimPoint> trim = TrimClosedLoop(model, gains_at, o.command_mps2, o.mach0, h0_m);
+  if (!trim.ok()) return trim.status();
   LinearCrossCheck c;
-  auto gains_at = [&](double alpha) { return policy.GainsAt(alpha, o.mach0, h0_m); };
-  c.trim = TrimClosedLoop(model, gains_at, o.command_mps2, o.mach0, h0_m);
+  c.trim = *trim;
   const sim::Gains g = gains_at(c.trim.alpha);
   c.margins = ComputeLinearMargins(MakeBrokenLoop(Linearise(model, c.trim), model.actuator, g));
   return c;
@@ -168,26 +208,32 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
   const sim::AirframeModel model;
   HeightMarginResult res;
   res.height_m = h0_m;
-  auto trial = [&](const LoopPerturbation& p, double* f = nullptr) {
+  // The unperturbed loop is judged on its own response; every perturbed
+  // trial on its departure from that one.
+  res.nominal = SimulateBrokenLoop(policy, model, h0_m, o, {1.0, 0.0});
+  res.nominal_stable = !IsUnstable(res.nominal);
+  if (on_trial) on_trial();
+  auto trial = [&](const LoopPerturbation& p, double* f = nullptr, bool* oscillated = nullptr) {
     BrokenLoopResponse r = SimulateBrokenLoop(policy, model, h0_m, o, p);
-    const bool unstable = IsUnstable(r, f);
+    const bool unstable = IsUnstable(r, &res.nominal, f, oscillated);
     if (on_trial) on_trial();
     return std::make_pair(unstable, std::move(r));
   };
 
-  auto nominal = trial({1.0, 0.0});
-  res.nominal_stable = !nominal.first;
-  res.nominal = std::move(nominal.second);
-  try {
-    res.linear = LinearMarginsAtPostStepTrim(policy, model, h0_m, o);
-    res.linear_ok = true;
-  } catch (const std::runtime_error&) {
-    res.linear_ok = false;
+  absl::StatusOr<LinearCrossCheck> linear =
+      LinearMarginsAtPostStepTrim(policy, model, h0_m, o);
+  res.linear_ok = linear.ok();
+  if (linear.ok()) {
+    res.linear = *linear;
+  } else {
+    res.linear_error = std::string(linear.status().message());
   }
   if (!res.nominal_stable) {
     // Unstable as it stands: no margin at all.
     res.critical_gain = 1.0;
     res.gm_db = 0.0;
+    res.pm_reliable = true;  // a fail that needs no frequency
+    res.pm_verdict_basis = "nonlinear: unstable without perturbation";
     return res;
   }
 
@@ -232,46 +278,56 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m, const M
   double dlo = 0.0, dhi = 0.005;
   found = false;
   double f_hi = 0.0, f_lo = 0.0;
+  bool osc_hi = false, osc_lo = false;
   bool hi_diverged = false;
   BrokenLoopResponse at_dhi;
   while (dhi <= o.max_delay_s && !Stopped(stop)) {
     double f = 0;
-    auto r = trial({1.0, dhi}, &f);
+    bool oscillated = false;
+    auto r = trial({1.0, dhi}, &f, &oscillated);
     if (r.first) {
       hi_diverged = r.second.diverged;
       at_dhi = std::move(r.second);
       f_hi = f;
+      osc_hi = oscillated;
       found = true;
       break;
     }
     dlo = dhi;
     f_lo = f;
+    osc_lo = oscillated;
     dhi *= 2.0;
   }
   if (found) {
     while (dhi - dlo > o.delay_tolerance_s && !Stopped(stop)) {
       const double mid = 0.5 * (dlo + dhi);
       double f = 0;
-      auto r = trial({1.0, mid}, &f);
+      bool oscillated = false;
+      auto r = trial({1.0, mid}, &f, &oscillated);
       if (r.first) {
         dhi = mid;
         f_hi = f;
+        osc_hi = oscillated;
         hi_diverged = r.second.diverged;
         at_dhi = std::move(r.second);
       } else {
         dlo = mid;
         f_lo = f;
+        osc_lo = oscillated;
       }
     }
     res.critical_delay_s = 0.5 * (dlo + dhi);
-    res.oscillation_hz = (!hi_diverged || f_lo <= 0.0) ? f_hi : f_lo;
+    const bool from_hi = !hi_diverged || f_lo <= 0.0;
+    res.oscillation_hz = from_hi ? f_hi : f_lo;
+    res.oscillation_measured_on = from_hi ? "just-unstable delay run" : "just-stable delay run";
+    res.pm_frequency_from_oscillation = (from_hi ? osc_hi : osc_lo) && res.oscillation_hz > 0.0;
     res.pm_deg = 360.0 * res.oscillation_hz * res.critical_delay_s;
     res.at_critical_delay = std::move(at_dhi);
   } else {
     res.critical_delay_s = kInf;
     res.pm_deg = kInf;
   }
-  res.pm_pass = res.pm_deg > o.min_pm_deg;
+  JudgePhaseMargin(o, &res);
   return res;
 }
 

@@ -8,8 +8,10 @@
 
 #include <atomic>
 #include <functional>
+#include <string>
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "server/eval/gain_policy.h"
 #include "server/eval/linear_model.h"
 #include "server/sim/airframe.h"
@@ -22,6 +24,7 @@ struct MarginOptions {
   double command_mps2 = 100.0;
   double duration_s = 3.0;
   int substeps = 20;               // RK4 substeps per 0.01 s control step
+  int decision_interval = 1;       // control steps each decision of the policy is held
   double gain_tolerance_db = 0.005;  // bisection stops when the bracket is this narrow
   double delay_tolerance_s = 1e-5;
   double max_gain = 1000.0;        // GM reported as +inf above 60 dB
@@ -49,6 +52,11 @@ struct BrokenLoopResponse {
   double analysis_from_s = 0.5;
 };
 
+// One trial: from the sim's initial state (sim::LevelFlightState at alpha0,
+// Mach0, h0_m), the three-loop closed loop with the perturbation at the
+// actuator input, integrated by the sim's RK4 (sim::Rk4Step); the policy is
+// asked every decision_interval control steps with the gains-mode
+// observation (sim::ObserveGains).
 BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::AirframeModel& model,
                                       double h0_m, const MarginOptions& options,
                                       const LoopPerturbation& perturbation);
@@ -60,11 +68,20 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
 inline constexpr double kMarginOscillationFloor = 1e-2;
 // A growing oscillation lasts to the end of the run (see OscillationOptions).
 inline constexpr double kMarginQuietAtEndS = 0.3;
+// A perturbed trial is unstable when its departure from the nominal response
+// grows faster than this [1/s of ln amplitude]: the envelope by more than
+// 5 % per second (docs/eval.md, how it was calibrated).
+inline constexpr double kMarginMinGrowthPerS = 0.05;
 
 // Unstable: diverged, or delta_dot carries a growing oscillation from
-// analysis_from_s on. `frequency_hz` receives the oscillation frequency
-// of that half when non-null.
-bool IsUnstable(const BrokenLoopResponse& r, double* frequency_hz = nullptr);
+// analysis_from_s on: its own (nominal == nullptr: the unperturbed loop), or
+// else its difference from the nominal response (AnalyseDeviation), so that
+// a decaying oscillation or the nominal's own ripple is never unstable.
+// `frequency_hz` receives the oscillation frequency when non-null, and
+// `from_oscillation` whether that frequency came from the analysed half
+// having oscillated (false: read from an early, short record instead).
+bool IsUnstable(const BrokenLoopResponse& r, const BrokenLoopResponse* nominal = nullptr,
+                double* frequency_hz = nullptr, bool* from_oscillation = nullptr);
 
 struct LinearCrossCheck {
   TrimPoint trim;
@@ -78,12 +95,30 @@ struct HeightMarginResult {
   double gm_db = 0;
   double critical_delay_s = 0;
   double oscillation_hz = 0;
+  std::string oscillation_measured_on;  // which run f was read from
+  bool pm_frequency_from_oscillation = false;  // that run oscillated in the analysed half
   double pm_deg = 0;
   bool gm_pass = false, pm_pass = false;
+  // JudgePhaseMargin: whether the nonlinear PM can be trusted, why not, and
+  // what pm_pass was decided on ("nonlinear", "linear (...)", "none (...)").
+  bool pm_reliable = false;
+  std::string pm_unreliable_reason, pm_verdict_basis;
   LinearCrossCheck linear;
-  bool linear_ok = false;        // false if no post-step trim exists
+  bool linear_ok = false;        // false if no post-step trim exists (linear_error says why)
+  std::string linear_error;
   BrokenLoopResponse nominal, at_critical_gain, at_critical_delay;
 };
+
+// The nonlinear and linear critical delays may differ by at most this factor
+// for the nonlinear PM to count.
+inline constexpr double kMaxCriticalDelayRatio = 2.0;
+
+// The PM verdict: the nonlinear PM 360 f dt is unreliable, and not counted,
+// when f was not read from an oscillating run, when it exceeds 180 deg, or
+// when the nonlinear and linear critical delays disagree by more than
+// kMaxCriticalDelayRatio; pm_pass then follows the linear PM (if there is a
+// trim), and pm_verdict_basis names the basis.
+void JudgePhaseMargin(const MarginOptions& options, HeightMarginResult* result);
 
 // Stops early (returns what it has) when `stop` becomes true; `on_trial` is
 // called after every simulated trial.
@@ -94,8 +129,10 @@ HeightMarginResult ComputeMargins(const GainPolicy& policy, double h0_m,
 
 // The linear cross-check alone: loop broken at the actuator input,
 // short-period model at the closed loop's steady pull-up at (mach0, h0).
-LinearCrossCheck LinearMarginsAtPostStepTrim(const GainPolicy& policy,
-                                             const sim::AirframeModel& model, double h0_m,
-                                             const MarginOptions& options);
+// FAILED_PRECONDITION when there is no such trim (TrimClosedLoop).
+absl::StatusOr<LinearCrossCheck> LinearMarginsAtPostStepTrim(const GainPolicy& policy,
+                                                             const sim::AirframeModel& model,
+                                                             double h0_m,
+                                                             const MarginOptions& options);
 
 }  // namespace aeropilot::eval

@@ -42,59 +42,62 @@ void FillResponse(const BrokenLoopResponse& r, v1::Response* out) {
   }
 }
 
+// `status` with its code kept and the field path before its message.
+absl::Status InField(const std::string& field, const absl::Status& status) {
+  return absl::Status(status.code(), field + std::string(status.message()));
+}
+
 }  // namespace
 
 absl::StatusOr<std::shared_ptr<const GainPolicy>> MakePolicy(
     const v1::Policy& p, std::shared_ptr<const GainPolicy> baseline, bool allow_paths) {
-  try {
-    switch (p.kind_case()) {
-      case v1::Policy::kConstantGains: {
-        if (absl::Status valid = CheckGains(p.constant_gains(), "policy.constant_gains");
-            !valid.ok()) {
-          return valid;
-        }
-        return std::make_shared<ConstantGainPolicy>(ToGains(p.constant_gains()));
+  switch (p.kind_case()) {
+    case v1::Policy::kConstantGains: {
+      if (absl::Status valid = CheckGains(p.constant_gains(), "policy.constant_gains");
+          !valid.ok()) {
+        return valid;
       }
-      case v1::Policy::kGainTable: {
-        const auto& t = p.gain_table();
-        std::vector<sim::Gains> g;
-        for (int i = 0; i < t.gains_size(); ++i) g.push_back(ToGains(t.gains(i)));
-        GainTable table({t.abs_alpha_deg().begin(), t.abs_alpha_deg().end()},
-                        {t.mach().begin(), t.mach().end()}, {t.h_m().begin(), t.h_m().end()}, g);
-        return std::make_shared<GainTablePolicy>(std::move(table),
-                                                 p.name().empty() ? "gain_table" : p.name());
+      return std::make_shared<ConstantGainPolicy>(ToGains(p.constant_gains()));
+    }
+    case v1::Policy::kGainTable: {
+      const auto& t = p.gain_table();
+      std::vector<sim::Gains> g;
+      for (int i = 0; i < t.gains_size(); ++i) g.push_back(ToGains(t.gains(i)));
+      auto table = GainTable::Make({t.abs_alpha_deg().begin(), t.abs_alpha_deg().end()},
+                                   {t.mach().begin(), t.mach().end()},
+                                   {t.h_m().begin(), t.h_m().end()}, g);
+      if (!table.ok()) return InField("policy.gain_table.", table.status());
+      return std::make_shared<GainTablePolicy>(*std::move(table),
+                                               p.name().empty() ? "gain_table" : p.name());
+    }
+    case v1::Policy::kBaseline:
+      if (!baseline) {
+        return absl::InvalidArgumentError(
+            "policy.baseline: this server has no baseline table loaded");
       }
-      case v1::Policy::kBaseline:
-        if (!baseline) {
-          return absl::InvalidArgumentError(
-              "policy.baseline: this server has no baseline table loaded");
-        }
-        return baseline;
-      case v1::Policy::kCheckpoint:
-        return CheckpointGainPolicy::FromBytes(p.checkpoint(),
-                                               p.name().empty() ? "checkpoint" : p.name());
-      case v1::Policy::kCheckpointPath:
-        if (!allow_paths) {
-          return absl::InvalidArgumentError(
-              "policy.checkpoint_path: reading files is disabled on this server "
-              "(start it with --allow-checkpoint-paths, or send the bytes)");
-        }
-        return CheckpointGainPolicy::FromFile(p.checkpoint_path());
-      case v1::Policy::KIND_NOT_SET:
-        break;
+      return baseline;
+    case v1::Policy::kCheckpoint: {
+      auto policy =
+          CheckpointGainPolicy::FromBytes(p.checkpoint(), p.name().empty() ? "checkpoint" : p.name());
+      if (!policy.ok()) return InField("policy.checkpoint: ", policy.status());
+      return *policy;
     }
-    return absl::InvalidArgumentError(
-        "policy: set one of constant_gains, gain_table, baseline, checkpoint, checkpoint_path");
-  } catch (const std::exception& e) {
-    std::string field = "policy";
-    switch (p.kind_case()) {
-      case v1::Policy::kGainTable: field = "policy.gain_table."; break;
-      case v1::Policy::kCheckpoint: field = "policy.checkpoint: "; break;
-      case v1::Policy::kCheckpointPath: field = "policy.checkpoint_path: "; break;
-      default: field = "policy: "; break;
-    }
-    return absl::InvalidArgumentError(field + e.what());
+    case v1::Policy::kCheckpointPath:
+      if (!allow_paths) {
+        return absl::InvalidArgumentError(
+            "policy.checkpoint_path: reading files is disabled on this server "
+            "(start it with --allow-checkpoint-paths, or send the bytes)");
+      }
+      if (auto policy = CheckpointGainPolicy::FromFile(p.checkpoint_path()); policy.ok()) {
+        return *policy;
+      } else {
+        return InField("policy.checkpoint_path: ", policy.status());
+      }
+    case v1::Policy::KIND_NOT_SET:
+      break;
   }
+  return absl::InvalidArgumentError(
+      "policy: set one of constant_gains, gain_table, baseline, checkpoint, checkpoint_path");
 }
 
 absl::StatusOr<sim::EpisodeConfig> ResolveScenario(const v1::EpisodeOptions& scenario,
@@ -139,6 +142,7 @@ void FillEpisode(const sim::EpisodeConfig& config, const EpisodeRun& run, bool w
   m->set_steady_state_error_pct(r.step.steady_state_error_pct);
   m->set_peak_abs_delta_rad(r.peak_abs_delta_rad);
   m->set_peak_abs_delta_dot_rad_s(r.peak_abs_delta_dot_rad_s);
+  m->set_final_error_pct(r.step.final_error_pct);
   if (!with_trajectory) return;
   auto* tr = out->mutable_trajectory();
   for (const auto& s : run.states) protocol::FillState(s, tr->add_states());
@@ -147,6 +151,7 @@ void FillEpisode(const sim::EpisodeConfig& config, const EpisodeRun& run, bool w
 
 void FillSummary(const BatchSummary& s, v1::EvaluationSummary* out) {
   out->set_episodes(static_cast<uint32_t>(s.episodes));
+  out->set_diverged(static_cast<uint32_t>(s.diverged));
   out->set_fraction_stable(s.fraction_stable);
   out->set_median_return(s.median_return);
   for (const auto& m : s.metrics) {
@@ -169,6 +174,10 @@ void FillHeightMargins(const HeightMarginResult& r, bool with_responses, v1::Hei
   out->set_critical_gain(r.critical_gain);
   out->set_critical_delay_s(r.critical_delay_s);
   out->set_oscillation_hz(r.oscillation_hz);
+  out->set_oscillation_measured_on(r.oscillation_measured_on);
+  out->set_pm_reliable(r.pm_reliable);
+  out->set_pm_unreliable_reason(r.pm_unreliable_reason);
+  out->set_pm_verdict_basis(r.pm_verdict_basis);
   auto* l = out->mutable_linear();
   if (r.linear_ok) {
     l->set_closed_loop_stable(r.linear.margins.closed_loop_stable);
