@@ -1,6 +1,7 @@
 // A server binary (aeropilot-env-server, aeropilot-eval-server) run as a
 // child process by a test: stdout on a pipe read line by line, stderr into a
-// file read once the process has ended. Used by tests/env and tests/eval.
+// file read once the process has ended. The one server-process helper of
+// the tests (tests/env, tests/eval, tests/trainer) and the load benchmark.
 #pragma once
 
 #include <dirent.h>
@@ -12,6 +13,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <memory>
 #include <fstream>
 #include <regex>
 #include <set>
@@ -62,6 +64,16 @@ class ServerProcess {
   ServerProcess(const ServerProcess&) = delete;
   ServerProcess& operator=(const ServerProcess&) = delete;
 
+  // An aeropilot-env-server on `address` (default: a free loopback port; an
+  // old address restarts one on its port), its announced address read.
+  // address() is empty (and the test failed) if it did not start.
+  static std::unique_ptr<ServerProcess> EnvServer(const std::string& address = "127.0.0.1:0") {
+    auto server = std::make_unique<ServerProcess>("aeropilot-env-server",
+                                                  std::vector<std::string>{"--address", address});
+    server->ListeningAddress(std::regex("^listening on (\\S+)$"));
+    return server;
+  }
+
   // The next stdout line ("" at EOF).
   std::string Line() {
     char buf[512];
@@ -80,8 +92,11 @@ class ServerProcess {
       ADD_FAILURE() << "unexpected first line '" << first << "'; stderr:\n" << Stderr();
       return "";
     }
-    return m[1];
+    address_ = m[1];
+    return address_;
   }
+  // What ListeningAddress read ("" before, or if it failed).
+  const std::string& address() const { return address_; }
   // The rest of stdout, up to EOF (the process exited or closed it).
   std::string RestOfStdout() {
     std::string all;
@@ -128,6 +143,13 @@ class ServerProcess {
     return ports;
   }
   void Signal(int sig) { kill(pid_, sig); }
+  // Signal (SIGTERM: a clean shutdown; SIGKILL: a crashed server) and wait;
+  // does nothing once the process was reaped.
+  void Stop(int sig = SIGTERM, std::chrono::milliseconds timeout = std::chrono::seconds(30)) {
+    if (pid_ <= 0 || reaped_) return;
+    Signal(sig);
+    Wait(timeout);
+  }
   // Exit status (-1: did not exit normally within the timeout).
   int Wait(std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
     const auto end = std::chrono::steady_clock::now() + timeout;
@@ -148,6 +170,7 @@ class ServerProcess {
   bool reaped_ = false;
   FILE* out_ = nullptr;
   std::string stderr_path_;
+  std::string address_;
 };
 
 }  // namespace aeropilot::testing
