@@ -19,7 +19,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "tests/trainer/env_server_process.h"
+#include "tests/env/server_process.h"
 #include "trainer/ddpg/config.h"
 #include "nn/policy.h"
 #include "nn/tensor_archive.h"
@@ -89,7 +89,8 @@ int64_t CheckDisk(const fs::path& dir, int round) {
     }
   }
   if (fs::exists(dir / "config.yaml")) {
-    EXPECT_NO_THROW(ddpg::ParseConfig(ddpg::LoadConfigFile((dir / "config.yaml").string())));
+    const absl::StatusOr<YAML::Node> root = ddpg::LoadConfigFile((dir / "config.yaml").string());
+    EXPECT_TRUE(root.ok() && ddpg::ParseConfig(*root).ok()) << root.status();
   }
   if (!fs::exists(dir / "state.apck")) return 0;
   const nn::TensorArchive state = nn::TensorArchive::Load((dir / "state.apck").string()).value();
@@ -102,8 +103,8 @@ int64_t CheckDisk(const fs::path& dir, int round) {
 }
 
 TEST(KillResume, SigkillAtRandomMomentsThenResumeCompletesTheRun) {
-  EnvServerProcess server;
-  ASSERT_FALSE(server.address().empty()) << "aeropilot-env-server did not start";
+  const auto server = testing::ServerProcess::EnvServer();
+  ASSERT_FALSE(server->address().empty()) << "aeropilot-env-server did not start";
   const fs::path dir = fs::temp_directory_path() / ("aeropilot_kill_resume_" + std::to_string(getpid()));
   fs::remove_all(dir);
 
@@ -116,8 +117,8 @@ TEST(KillResume, SigkillAtRandomMomentsThenResumeCompletesTheRun) {
   int64_t last_completed = 0, rounds_that_advanced = 0;
   bool finished_early = false;
   for (int round = 0; round < 8 && !finished_early; ++round) {
-    const pid_t pid = StartTrainer(round == 0 ? FreshRunArgs(server.address(), dir)
-                                              : ResumeArgs(server.address(), dir));
+    const pid_t pid = StartTrainer(round == 0 ? FreshRunArgs(server->address(), dir)
+                                              : ResumeArgs(server->address(), dir));
     ASSERT_GT(pid, 0);
     const int ms = delay_ms(rng);
     std::this_thread::sleep_for(std::chrono::milliseconds(ms));
@@ -139,7 +140,7 @@ TEST(KillResume, SigkillAtRandomMomentsThenResumeCompletesTheRun) {
   EXPECT_GE(rounds_that_advanced, 1) << "no kill came after a checkpoint: the test exercised nothing";
 
   // The last resume runs to the end.
-  const pid_t pid = StartTrainer(ResumeArgs(server.address(), dir));
+  const pid_t pid = StartTrainer(ResumeArgs(server->address(), dir));
   int status = 0;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFEXITED(status));
@@ -165,18 +166,18 @@ TEST(KillResume, SigkillAtRandomMomentsThenResumeCompletesTheRun) {
 
 // A kill before the first checkpoint leaves no state: --resume starts over.
 TEST(KillResume, ResumeWithoutAStateStartsOver) {
-  EnvServerProcess server;
-  ASSERT_FALSE(server.address().empty());
+  const auto server = testing::ServerProcess::EnvServer();
+  ASSERT_FALSE(server->address().empty());
   const fs::path dir = fs::temp_directory_path() / ("aeropilot_kill_nostate_" + std::to_string(getpid()));
   fs::remove_all(dir);
-  const pid_t first = StartTrainer(FreshRunArgs(server.address(), dir, 12));
+  const pid_t first = StartTrainer(FreshRunArgs(server->address(), dir, 12));
   int status = 0;
   waitpid(first, &status, 0);
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
   // What a kill before the first checkpoint leaves: config, a header, a best actor.
   fs::remove(dir / "state.apck");
   std::ofstream(dir / "state.apck.tmp") << "torn";
-  const pid_t second = StartTrainer(ResumeArgs(server.address(), dir));
+  const pid_t second = StartTrainer(ResumeArgs(server->address(), dir));
   waitpid(second, &status, 0);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0);

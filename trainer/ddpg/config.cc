@@ -4,10 +4,18 @@
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 namespace aeropilot::ddpg {
 
 namespace {
+
+// Thrown inside this file only; ParseConfig and friends turn it into an
+// absl::InvalidArgumentError at the boundary.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // Reads the children of one mapping, remembering which keys were used so
 // that unknown keys (typos) are reported with their path.
@@ -57,14 +65,22 @@ class Section {
       throw ConfigError(s.str());
     }
   }
-  void ReadChoice(const std::string& key, std::string* out, std::initializer_list<const char*> ok) {
-    Read(key, out);
-    std::string list;
-    for (const char* c : ok) {
-      if (*out == c) return;
-      list += (list.empty() ? "" : "|") + std::string(c);
+  // One of `choices` (name, value) by name.
+  template <typename E>
+  void ReadChoice(const std::string& key, E* out,
+                  std::initializer_list<std::pair<const char*, E>> choices) {
+    YAML::Node v = Child(key);
+    if (!v || v.IsNull()) return;
+    std::string name, list;
+    if (v.IsScalar()) name = v.as<std::string>();
+    for (const auto& [n, value] : choices) {
+      if (v.IsScalar() && name == n) {
+        *out = value;
+        return;
+      }
+      list += (list.empty() ? "" : "|") + std::string(n);
     }
-    throw ConfigError(Where(key) + ": '" + *out + "' is not one of " + list);
+    throw ConfigError(Where(key) + ": '" + Dump(v) + "' is not one of " + list);
   }
   static std::string Dump(const YAML::Node& n) {
     YAML::Emitter e;
@@ -78,12 +94,10 @@ class Section {
   std::set<std::string> used_;
 };
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-}  // namespace
 
-TrainerConfig ParseConfig(const YAML::Node& root) {
+TrainerConfig Parse(const YAML::Node& root) {
   TrainerConfig c;
   {
     Section top(root, "");
@@ -91,16 +105,22 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
     top.Read("seed", &c.seed);
     top.Read("episodes", &c.episodes, 1, 10000000);
     {
+      // The option values are the server's to check (trainer/run_setup.h).
       Section env(top.Child("env"), "env");
-      env.ReadChoice("reward", &c.env.reward, {"shaped", "unshaped"});
-      env.ReadChoice("action_mode", &c.env.action_mode, {"gains", "fin"});
-      env.ReadChoice("initial", &c.env.initial, {"random", "fixed"});
-      env.Read("alpha0_deg", &c.env.alpha0_deg, -90.0, 90.0);
-      env.Read("mach0", &c.env.mach0, 0.1, 10.0);
-      env.Read("h0_m", &c.env.h0_m, 0.0, 30000.0);
-      env.Read("command_mps2", &c.env.command_mps2, -1000.0, 1000.0);
-      env.Read("substeps", &c.env.substeps, 1, 1000);
-      env.Read("max_steps", &c.env.max_steps, 1, 100000);
+      env.ReadChoice("reward", &c.env.reward,
+                     {{"shaped", RewardVariant::kShaped}, {"unshaped", RewardVariant::kUnshaped}});
+      env.ReadChoice("action_mode", &c.env.action_mode,
+                     {{"gains", nn::ActionMode::kGains}, {"fin", nn::ActionMode::kFin}});
+      env.ReadChoice("initial", &c.env.initial,
+                     {{"random", InitialState::kRandom}, {"fixed", InitialState::kFixed}});
+      env.Read("alpha0_deg", &c.env.alpha0_deg);
+      env.Read("mach0", &c.env.mach0);
+      env.Read("h0_m", &c.env.h0_m);
+      env.Read("command_mps2", &c.env.command_mps2);
+      env.Read("substeps", &c.env.substeps);
+      int max_steps = -1;
+      env.Read("max_steps", &max_steps);
+      if (max_steps != -1) c.env.max_steps = max_steps;
     }
     {
       Section par(top.Child("parallel"), "parallel");
@@ -112,28 +132,31 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
       obs.Read("normalise", &c.normalise);
       obs.Read("offset", &c.obs_offset);
       obs.Read("scale", &c.obs_scale);
-      obs.ReadChoice("critic", &c.critic_observation, {"policy", "full_state"});
+      obs.ReadChoice("critic", &c.critic_observation,
+                     {{"policy", CriticObservation::kPolicy},
+                      {"full_state", CriticObservation::kFullState}});
     }
     {
       YAML::Node map = top.Child("action_map");
       if (map && map.IsScalar()) {
-        c.action_map_name = map.as<std::string>();
-        if (c.action_map_name != "paper" && c.action_map_name != "sign_aware")
-          throw ConfigError("action_map: '" + c.action_map_name +
-                            "' is not paper|sign_aware or a list of dimensions");
+        const std::string name = map.as<std::string>();
+        if (name == "paper") c.action_map = ActionMapKind::kPaper;
+        else if (name == "sign_aware") c.action_map = ActionMapKind::kSignAware;
+        else throw ConfigError("action_map: '" + name + "' is not paper|sign_aware or a list of dimensions");
       } else if (map && map.IsSequence()) {
-        c.action_map_name = "custom";
+        c.action_map = ActionMapKind::kCustom;
         for (size_t i = 0; i < map.size(); ++i) {
           Section d(map[i], "action_map[" + std::to_string(i) + "]");
           nn::ActionDimension dim;
-          std::string scale = "linear";
           d.Read("name", &dim.name);
           d.Read("low", &dim.low);
           d.Read("high", &dim.high);
-          d.ReadChoice("scale", &scale, {"linear", "log"});
-          dim.scale = scale == "log" ? nn::ActionScale::kLog : nn::ActionScale::kLinear;
+          d.ReadChoice("scale", &dim.scale,
+                       {{"linear", nn::ActionScale::kLinear}, {"log", nn::ActionScale::kLog}});
           c.action_map_custom.push_back(dim);
         }
+        absl::StatusOr<nn::ActionMap> checked = nn::ActionMap::Create(c.action_map_custom);
+        if (!checked.ok()) throw ConfigError(std::string(checked.status().message()));
       } else if (map && !map.IsNull()) {
         throw ConfigError("action_map: expected a name or a list of dimensions");
       }
@@ -173,7 +196,7 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
     }
     {
       Section n(top.Child("noise"), "noise");
-      n.ReadChoice("type", &c.noise_type, {"ou", "gaussian"});
+      n.ReadChoice("type", &c.noise_type, {{"ou", NoiseType::kOu}, {"gaussian", NoiseType::kGaussian}});
       n.Read("mean", &c.noise.mean);
       n.Read("theta", &c.noise.theta, 0.0, 1e6);
       n.Read("sigma", &c.noise.sigma);
@@ -185,9 +208,10 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
         if (!(s >= 0.0 && std::isfinite(s))) throw ConfigError("noise.sigma: values must be >= 0");
     }
     {
+      // Their bounds are the server's (alpha_limit_deg, reward_floor, diverged_step_reward).
       Section d(top.Child("divergence"), "divergence");
-      d.Read("alpha_max_deg", &c.divergence_alpha_deg, 1.0, 180.0);
-      d.Read("penalty_per_step", &c.divergence_penalty_per_step, 0.0, 1e6);
+      d.Read("alpha_max_deg", &c.divergence_alpha_deg);
+      d.Read("penalty_per_step", &c.divergence_penalty_per_step);
       d.Read("bootstrap_on_truncation", &c.bootstrap_on_truncation);
     }
     {
@@ -203,76 +227,42 @@ TrainerConfig ParseConfig(const YAML::Node& root) {
       run.Read("server_loss_timeout_s", &c.server_loss_timeout_s, 0.0, kInf);
     }
   }
-  // Cross-field checks, with the derived parts built once so errors surface now.
-  try {
-    nn::ActionMap map = c.ActionMap();
-    if (map.size() != c.ActionSize())
-      throw ConfigError("action_map: " + std::to_string(map.size()) + " dimensions for " +
-                        std::to_string(c.ActionSize()) + " actions");
-    c.Normaliser();
-    if (!c.initial_gains.empty() && static_cast<int>(c.initial_gains.size()) != c.ActionSize())
-      throw ConfigError("network.initial_gains: need " + std::to_string(c.ActionSize()) + " values");
-    if (c.noise.sigma.size() != 1 && static_cast<int>(c.noise.sigma.size()) != c.ActionSize())
-      throw ConfigError("noise.sigma: need 1 or " + std::to_string(c.ActionSize()) + " values");
-  } catch (const std::invalid_argument& e) {
-    throw ConfigError(e.what());
-  }
-  if (c.env.max_steps % c.action_repeat != 0)
-    throw ConfigError("agent.action_repeat: " + std::to_string(c.action_repeat) +
-                      " does not divide env.max_steps " + std::to_string(c.env.max_steps) +
-                      " (a truncated decision would bootstrap with the wrong discount)");
-  c.agent.obs_size = c.ObservationSize();
-  c.agent.action_size = c.ActionSize();
-  c.agent.critic_obs_size = c.CriticObservationSize();
   return c;
 }
 
-nn::ActionMap TrainerConfig::ActionMap() const {
-  if (action_map_name == "custom") {
-    absl::StatusOr<nn::ActionMap> map = nn::ActionMap::Create(action_map_custom);
-    if (!map.ok()) throw ConfigError(std::string(map.status().message()));
-    return *std::move(map);
+}  // namespace
+
+std::string_view RewardVariantName(RewardVariant v) {
+  return v == RewardVariant::kUnshaped ? "unshaped" : "shaped";
+}
+std::string_view CriticObservationName(CriticObservation v) {
+  return v == CriticObservation::kFullState ? "full_state" : "policy";
+}
+std::string_view NoiseTypeName(NoiseType v) { return v == NoiseType::kGaussian ? "gaussian" : "ou"; }
+
+absl::StatusOr<TrainerConfig> ParseConfig(const YAML::Node& root) {
+  try {
+    return Parse(root);
+  } catch (const ConfigError& e) {
+    return absl::InvalidArgumentError(e.what());
+  } catch (const YAML::Exception& e) {
+    return absl::InvalidArgumentError(std::string("config: ") + e.what());
   }
-  if (env.action_mode == "fin") {
-    if (action_map_name == "sign_aware")
-      throw ConfigError("action_map: sign_aware applies to the gains mode only");
-    return nn::ActionMap::Fin();
-  }
-  return action_map_name == "sign_aware" ? nn::ActionMap::SignAwareGains() : nn::ActionMap::PaperGains();
 }
 
-nn::ObservationNormaliser TrainerConfig::Normaliser() const {
-  const int n = ObservationSize();
-  if (!normalise) return nn::ObservationNormaliser::Identity(n);
-  std::vector<double> offset = obs_offset, scale = obs_scale;
-  if (offset.empty()) offset.assign(n, 0.0);
-  if (scale.empty()) {
-    // Gains: the paper's table. Fin: (alpha, q, M, h, a_z, a_ref) with the
-    // same alpha, M, h constants, 1 rad/s for q and the 100 m/s^2 command.
-    if (n == 3) scale = {20.0 * kDeg, 4.0, 14000.0};
-    else scale = {20.0 * kDeg, 1.0, 4.0, 14000.0, 100.0, 100.0};
-  }
-  if (static_cast<int>(offset.size()) != n || static_cast<int>(scale.size()) != n)
-    throw ConfigError("observation: offset and scale need " + std::to_string(n) + " values");
-  absl::StatusOr<nn::ObservationNormaliser> normaliser = nn::ObservationNormaliser::Create(offset, scale);
-  if (!normaliser.ok()) throw ConfigError("observation: " + std::string(normaliser.status().message()));
-  return *std::move(normaliser);
-}
-
-int TrainerConfig::CriticObservationSize() const {
-  // full_state: (alpha, q, theta, M, h, delta, delta_dot, a_z, a_ref, x_I, t).
-  return critic_observation == "full_state" ? 11 : ObservationSize();
-}
-
-YAML::Node LoadConfigFile(const std::string& path) {
+absl::StatusOr<YAML::Node> LoadConfigFile(const std::string& path) {
   try {
     return YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    return absl::NotFoundError("--config: cannot read '" + path + "'");
   } catch (const YAML::Exception& e) {
-    throw ConfigError("config file '" + path + "': " + e.what());
+    return absl::InvalidArgumentError("config file '" + path + "': " + e.what());
   }
 }
 
-void SetConfigValue(YAML::Node& root, const std::string& path, const std::string& value) {
+namespace {
+
+void SetValue(YAML::Node& root, const std::string& path, const std::string& value) {
   std::vector<std::string> keys;
   std::stringstream s(path);
   for (std::string k; std::getline(s, k, '.');) {
@@ -300,6 +290,17 @@ void SetConfigValue(YAML::Node& root, const std::string& path, const std::string
   chain.back()[keys.back()] = parsed;
 }
 
+}  // namespace
+
+absl::Status SetConfigValue(YAML::Node& root, const std::string& path, const std::string& value) {
+  try {
+    SetValue(root, path, value);
+  } catch (const ConfigError& e) {
+    return absl::InvalidArgumentError(e.what());
+  }
+  return absl::OkStatus();
+}
+
 std::string ConfigToYaml(const TrainerConfig& c) {
   YAML::Emitter e;
   e << YAML::BeginMap;
@@ -307,32 +308,39 @@ std::string ConfigToYaml(const TrainerConfig& c) {
   e << YAML::Key << "seed" << YAML::Value << c.seed;
   e << YAML::Key << "episodes" << YAML::Value << c.episodes;
   e << YAML::Key << "env" << YAML::Value << YAML::BeginMap
-    << YAML::Key << "reward" << YAML::Value << c.env.reward
-    << YAML::Key << "action_mode" << YAML::Value << c.env.action_mode
-    << YAML::Key << "initial" << YAML::Value << c.env.initial
+    << YAML::Key << "reward" << YAML::Value << std::string(RewardVariantName(c.env.reward))
+    << YAML::Key << "action_mode" << YAML::Value << std::string(nn::ActionModeName(c.env.action_mode))
+    << YAML::Key << "initial" << YAML::Value << (c.env.initial == InitialState::kFixed ? "fixed" : "random")
     << YAML::Key << "alpha0_deg" << YAML::Value << c.env.alpha0_deg
     << YAML::Key << "mach0" << YAML::Value << c.env.mach0
     << YAML::Key << "h0_m" << YAML::Value << c.env.h0_m
     << YAML::Key << "command_mps2" << YAML::Value << c.env.command_mps2
     << YAML::Key << "substeps" << YAML::Value << c.env.substeps
-    << YAML::Key << "max_steps" << YAML::Value << c.env.max_steps << YAML::EndMap;
+    << YAML::Key << "max_steps" << YAML::Value;
+  if (c.env.max_steps) e << *c.env.max_steps;
+  else e << YAML::Null;
+  e << YAML::EndMap;
   e << YAML::Key << "parallel" << YAML::Value << YAML::BeginMap
     << YAML::Key << "episodes_per_worker" << YAML::Value << c.episodes_per_worker
     << YAML::Key << "workers_per_target" << YAML::Value << c.workers_per_target << YAML::EndMap;
-  const nn::ObservationNormaliser norm = c.Normaliser();
   e << YAML::Key << "observation" << YAML::Value << YAML::BeginMap
     << YAML::Key << "normalise" << YAML::Value << c.normalise
-    << YAML::Key << "offset" << YAML::Value << YAML::Flow << norm.offset()
-    << YAML::Key << "scale" << YAML::Value << YAML::Flow << norm.scale()
-    << YAML::Key << "critic" << YAML::Value << c.critic_observation << YAML::EndMap;
-  e << YAML::Key << "action_map" << YAML::Value << YAML::BeginSeq;
-  const nn::ActionMap map = c.ActionMap();
-  for (const auto& d : map.dims())
+    << YAML::Key << "offset" << YAML::Value << YAML::Flow << c.obs_offset
+    << YAML::Key << "scale" << YAML::Value << YAML::Flow << c.obs_scale
+    << YAML::Key << "critic" << YAML::Value << std::string(CriticObservationName(c.critic_observation))
+    << YAML::EndMap;
+  e << YAML::Key << "action_map" << YAML::Value;
+  if (c.action_map == ActionMapKind::kPaper) e << "paper";
+  else if (c.action_map == ActionMapKind::kSignAware) e << "sign_aware";
+  else e << YAML::BeginSeq;
+  if (c.action_map == ActionMapKind::kCustom) {
+  for (const auto& d : c.action_map_custom)
     e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << d.name
       << YAML::Key << "low" << YAML::Value << d.low << YAML::Key << "high" << YAML::Value << d.high
       << YAML::Key << "scale" << YAML::Value
       << (d.scale == nn::ActionScale::kLog ? "log" : "linear") << YAML::EndMap;
   e << YAML::EndSeq;
+  }
   e << YAML::Key << "network" << YAML::Value << YAML::BeginMap
     << YAML::Key << "actor_hidden" << YAML::Value << YAML::Flow << c.agent.actor_hidden
     << YAML::Key << "critic_hidden" << YAML::Value << YAML::Flow << c.agent.critic_hidden
@@ -356,7 +364,7 @@ std::string ConfigToYaml(const TrainerConfig& c) {
     << YAML::Key << "target_noise_clip" << YAML::Value << c.agent.target_noise_clip
     << YAML::Key << "actor_delay" << YAML::Value << c.agent.actor_delay << YAML::EndMap;
   e << YAML::Key << "noise" << YAML::Value << YAML::BeginMap
-    << YAML::Key << "type" << YAML::Value << c.noise_type
+    << YAML::Key << "type" << YAML::Value << std::string(NoiseTypeName(c.noise_type))
     << YAML::Key << "mean" << YAML::Value << c.noise.mean
     << YAML::Key << "theta" << YAML::Value << c.noise.theta
     << YAML::Key << "sigma" << YAML::Value << YAML::Flow << c.noise.sigma

@@ -2,36 +2,45 @@
 // options of the default recipe, read from YAML (trainer/configs/*.yaml).
 // Flags override file entries by YAML path before parsing, so a flag and a
 // file entry can never disagree about a name, default or bound.
+//
+// What the env server owns (the ranges of the episode options, the
+// observation and action spaces, the default episode length) is not checked
+// here: trainer/run_setup.h reads it from the server's GetSpec and has the
+// server check the run's episode options before training starts. Errors are
+// absl::InvalidArgumentError whose message starts with the YAML path.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
-#include <utility>
+#include <string_view>
 #include <vector>
 
+#include <absl/status/status.h>
+#include <absl/status/statusor.h>
 #include <yaml-cpp/yaml.h>
 
-#include "trainer/ddpg/agent.h"
-#include "trainer/ddpg/ou_noise.h"
 #include "nn/action_map.h"
-#include "nn/observation_normaliser.h"
+#include "nn/policy.h"
+#include "trainer/ddpg/agent.h"
+#include "trainer/ddpg/exploration_noise.h"
+#include "trainer/ddpg/ou_noise.h"
 
 namespace aeropilot::ddpg {
 
-// Thrown for a bad entry; the message starts with the YAML path of the field.
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+enum class RewardVariant { kShaped, kUnshaped };
+enum class InitialState { kRandom, kFixed };            // random: drawn by the server
+enum class CriticObservation { kPolicy, kFullState };   // what the critic sees besides u
+enum class ActionMapKind { kPaper, kSignAware, kCustom };
 
 struct EnvConfig {
-  std::string reward = "shaped";      // shaped | unshaped
-  std::string action_mode = "gains";  // gains | fin
-  std::string initial = "random";     // random (over the envelope) | fixed
+  RewardVariant reward = RewardVariant::kShaped;
+  nn::ActionMode action_mode = nn::ActionMode::kGains;
+  InitialState initial = InitialState::kRandom;
   double alpha0_deg = 0.0, mach0 = 3.0, h0_m = 10000.0;  // used when initial = fixed
   double command_mps2 = 100.0;
   int substeps = 5;
-  int max_steps = 200;  // the paper's maximum permissible steps
+  std::optional<int> max_steps;  // unset: the server's episode length (GetSpec)
 };
 
 struct TrainerConfig {
@@ -45,14 +54,14 @@ struct TrainerConfig {
   int workers_per_target = 1;
 
   bool normalise = true;
-  std::vector<double> obs_offset;  // empty: the paper's (0, 0, 0)
-  std::vector<double> obs_scale;   // empty: the paper's (20 deg, 4, 14000 m) (fin mode: see .cc)
-  std::string critic_observation = "policy";  // policy | full_state
-  std::string action_map_name = "paper";     // paper | sign_aware | custom
-  std::vector<nn::ActionDimension> action_map_custom;
+  std::vector<double> obs_offset;  // empty: 0
+  std::vector<double> obs_scale;   // empty: the paper's constants per observation (run_setup.cc)
+  CriticObservation critic_observation = CriticObservation::kPolicy;
+  ActionMapKind action_map = ActionMapKind::kPaper;
+  std::vector<nn::ActionDimension> action_map_custom;  // kCustom
   std::vector<double> initial_gains;  // optional warm start (physical action)
 
-  AgentOptions agent;
+  AgentOptions agent;  // sizes are filled in by run_setup from the server's spaces
   int batch_size = 64;
   int64_t replay_capacity = 500000;
   double updates_per_step = 1.0;     // per control step
@@ -60,10 +69,14 @@ struct TrainerConfig {
   int64_t warmup_steps = 0;          // env steps collected before the first update
   int64_t critic_warmup_updates = 0; // updates that train the critics only
 
-  OuOptions noise;
-  std::string noise_type = "ou";  // ou | gaussian (i.i.d., sigma per step, same decay)
+  NoiseType noise_type = NoiseType::kOu;
+  OuOptions noise;  // sigma, decay and sigma_min serve both types; mean, theta, dt OU only
 
-  double divergence_alpha_deg = 60.0;  // |alpha| beyond this ends the episode as diverged
+  // The divergence rule, sent as episode options: |alpha| beyond
+  // alpha_max_deg ends the episode (alpha_limit_deg); no step's reward is
+  // below -penalty_per_step (reward_floor) and a diverged episode is charged
+  // -penalty_per_step per remaining step (diverged_step_reward).
+  double divergence_alpha_deg = 60.0;
   double divergence_penalty_per_step = 10.0;
   bool bootstrap_on_truncation = true;
 
@@ -73,22 +86,21 @@ struct TrainerConfig {
   int average_window = 30;
   double max_wall_s = 0.0;        // wall seconds of this invocation (0: no limit)
   double server_loss_timeout_s = 60.0;  // stop if no server answers for this long
-
-  // Derived helpers.
-  nn::ActionMap ActionMap() const;
-  nn::ObservationNormaliser Normaliser() const;
-  int ObservationSize() const { return env.action_mode == "fin" ? 6 : 3; }
-  int ActionSize() const { return env.action_mode == "fin" ? 1 : 4; }
-  int CriticObservationSize() const;
 };
 
+// Names as in the YAML files.
+std::string_view RewardVariantName(RewardVariant v);
+std::string_view CriticObservationName(CriticObservation v);
+std::string_view NoiseTypeName(NoiseType v);
+
 // Parses a YAML tree (unknown keys are errors: a typo must not pass silently).
-TrainerConfig ParseConfig(const YAML::Node& root);
-YAML::Node LoadConfigFile(const std::string& path);
+absl::StatusOr<TrainerConfig> ParseConfig(const YAML::Node& root);
+absl::StatusOr<YAML::Node> LoadConfigFile(const std::string& path);
 // Sets `path` (dotted, e.g. "agent.tau") to `value` (YAML scalar or flow
 // sequence text like "[0.1, 0.2]") in `root`.
-void SetConfigValue(YAML::Node& root, const std::string& path, const std::string& value);
-// The effective configuration as YAML (saved beside the outputs).
+absl::Status SetConfigValue(YAML::Node& root, const std::string& path, const std::string& value);
+// The configuration as YAML (saved beside the outputs; ParseConfig reads it
+// back to the same config).
 std::string ConfigToYaml(const TrainerConfig& config);
 
 }  // namespace aeropilot::ddpg

@@ -25,21 +25,17 @@ struct OuOptions {
 class OuNoise {
  public:
   OuNoise() = default;
-  // Throws std::invalid_argument naming the option if out of range.
+  // Preconditions (ParseConfig and ResolveRunSetup check them): dims > 0,
+  // theta finite and >= 0, dt > 0, sigma_decay in [0, 1), sigma 1 or dims
+  // values, each finite and >= 0.
   OuNoise(int dims, const OuOptions& options, uint64_t seed);
 
-  // x <- mean (called at the start of every episode; sigma keeps its decay).
-  void Reset();
   const std::vector<double>& Sample();
 
   const std::vector<double>& state() const { return x_; }
   const std::vector<double>& sigma() const { return sigma_; }
   // Used to keep several per-episode processes on one global decay schedule.
   void set_sigma(std::vector<double> sigma) { sigma_ = std::move(sigma); }
-  void set_state(std::vector<double> x) { x_ = std::move(x); }
-  // The generator's state as text (std::mt19937_64 stream format), for resume.
-  std::string RngState() const;
-  void SetRngState(const std::string& text);
 
  private:
   OuOptions options_;
