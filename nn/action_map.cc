@@ -63,10 +63,6 @@ double ActionMap::Unmap(int i, double a) const {
   return 2.0 * s - 1.0;
 }
 
-void ActionMap::Apply(std::span<const double> u, std::span<double> action) const {
-  for (int i = 0; i < size(); ++i) action[i] = Map(i, u[i]);
-}
-
 nlohmann::json ActionMap::ToJson() const {
   nlohmann::json dims = nlohmann::json::array();
   for (const auto& d : dims_)

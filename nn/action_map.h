@@ -45,7 +45,6 @@ class ActionMap {
   double Map(int i, double u) const;
   // The u in [-1, 1] whose Map is the nearest representable action to `a`.
   double Unmap(int i, double a) const;
-  void Apply(std::span<const double> u, std::span<double> action) const;
 
   nlohmann::json ToJson() const;
   // Fails (InvalidArgument, naming the field) on malformed input.

@@ -185,8 +185,8 @@ absl::Status CheckEpisodeOptions(EnvSession& session, const v1::EpisodeOptions& 
   v1::SessionResponse response;
   if (!session.Call(&request, &response)) {
     if (!session.is_open()) return absl::UnavailableError(session.last_error());
-    // "<code>: episodes[0].options.<option>: ..." from the server.
-    const std::string& message = session.last_error();
+    // "episodes[0].options.<option>: ..." from the server.
+    const std::string message = response.has_error() ? response.error().message() : session.last_error();
     std::string field = "env";
     const size_t at = message.find("options.");
     if (at != std::string::npos) {

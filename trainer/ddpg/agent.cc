@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
 #include <string>
 
 namespace aeropilot::ddpg {
@@ -18,14 +17,6 @@ std::vector<int> Sizes(int in, const std::vector<int>& hidden, int out) {
 }  // namespace
 
 Agent::Agent(const AgentOptions& o, uint64_t seed) : options_(o), rng_(seed) {
-  if (o.obs_size <= 0 || o.critic_obs_size <= 0 || o.action_size <= 0)
-    throw std::invalid_argument("agent: observation and action sizes must be > 0");
-  if (!(o.gamma >= 0.0 && o.gamma <= 1.0)) throw std::invalid_argument("agent.gamma: must be in [0, 1]");
-  if (!(o.tau > 0.0 && o.tau <= 1.0)) throw std::invalid_argument("agent.tau: must be in (0, 1]");
-  if (o.actor_delay < 1) throw std::invalid_argument("agent.actor_delay: must be >= 1");
-  if (!o.initial_u.empty() && static_cast<int>(o.initial_u.size()) != o.action_size)
-    throw std::invalid_argument("network.initial_gains: need one value per action");
-
   actor_ = nn::Mlp(Sizes(o.obs_size, o.actor_hidden, o.action_size), nn::OutputActivation::kTanh);
   actor_.Initialise(rng_, o.actor_output_init_scale);
   if (!o.initial_u.empty()) {

@@ -42,7 +42,9 @@ struct UpdateStats {
 
 class Agent {
  public:
-  // Throws std::invalid_argument naming the option on bad options.
+  // Preconditions (ParseConfig and ResolveRunSetup check them): sizes > 0,
+  // gamma in [0, 1], tau in (0, 1], actor_delay >= 1, initial_u empty or
+  // one value per action.
   Agent(const AgentOptions& options, uint64_t seed);
 
   // u = actor(obs) for normalised observations (obs_size x n).
@@ -54,7 +56,6 @@ class Agent {
 
   const AgentOptions& options() const { return options_; }
   const nn::Mlp& actor() const { return actor_; }
-  nn::Mlp& mutable_actor() { return actor_; }
   const nn::Mlp& critic(int k) const { return critics_[k]; }
   int num_critics() const { return static_cast<int>(critics_.size()); }
   int64_t updates() const { return updates_; }
@@ -64,10 +65,11 @@ class Agent {
   // Fails naming the tensor or field when the archive does not hold this
   // agent's networks (other sizes, a missing critic).
   absl::Status ReadFrom(const nn::TensorArchive& archive);
-  std::string RngState() const;
-  absl::Status SetRngState(const std::string& text);
 
  private:
+  // The generator's state as text (std::mt19937_64 stream format).
+  std::string RngState() const;
+  absl::Status SetRngState(const std::string& text);
   void CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, UpdateStats* stats);
 
   AgentOptions options_;

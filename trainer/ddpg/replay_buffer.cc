@@ -1,13 +1,11 @@
 #include "trainer/ddpg/replay_buffer.h"
 
-#include <stdexcept>
 #include <string>
 
 namespace aeropilot::ddpg {
 
 ReplayBuffer::ReplayBuffer(int64_t capacity, int obs_size, int critic_obs_size, int action_size)
     : capacity_(capacity) {
-  if (capacity <= 0) throw std::invalid_argument("agent.replay_capacity: must be > 0");
   obs_.resize(obs_size, capacity);
   critic_obs_.resize(critic_obs_size, capacity);
   action_.resize(action_size, capacity);
@@ -32,7 +30,6 @@ void ReplayBuffer::Add(const float* obs, const float* critic_obs, const float* a
 }
 
 void ReplayBuffer::Sample(int n, std::mt19937_64& rng, Batch* b) const {
-  if (size_ == 0) throw std::logic_error("replay: sample from an empty buffer");
   b->obs.resize(obs_.rows(), n);
   b->critic_obs.resize(critic_obs_.rows(), n);
   b->action.resize(action_.rows(), n);

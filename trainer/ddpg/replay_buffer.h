@@ -21,6 +21,7 @@ struct Batch {
 class ReplayBuffer {
  public:
   ReplayBuffer() = default;
+  // Precondition: capacity > 0 (agent.replay_capacity is checked by ParseConfig).
   ReplayBuffer(int64_t capacity, int obs_size, int critic_obs_size, int action_size);
 
   // Copies one transition in, overwriting the oldest when full. `done` is 1
@@ -29,6 +30,7 @@ class ReplayBuffer {
            const float* next_obs, const float* next_critic_obs, bool done);
 
   // Draws `n` indices uniformly with replacement into `batch` (resized).
+  // Precondition: size() > 0.
   void Sample(int n, std::mt19937_64& rng, Batch* batch) const;
 
   int64_t size() const { return size_; }
