@@ -126,12 +126,23 @@ class Run {
     return *nn::Policy::Create(setup_.normaliser, std::move(actor), setup_.action_map,
                                c_.env.action_mode, c_.action_repeat, std::move(info));
   }
+  ProgressView Progress() const {
+    return {Now(), progress_.env_steps, progress_.completed, fleet_->in_flight(), c_.episodes,
+            c_.average_window, setup_.max_steps, progress_.average(),
+            std::isfinite(progress_.best_return) ? std::optional(progress_.best_return) : std::nullopt,
+            Sigma()[0]};
+  }
   std::string Out(const std::string& name) const { return (fs::path(o_.out_dir) / name).string(); }
 
+  // The output directory, the resumed state, the log: everything before the first episode.
+  absl::Status Prepare();
+  // The last updates, the final actor and state, the summary.
+  absl::Status Finalize(TrainResult* result);
   absl::Status Resume();
   v1::EpisodeOptions NextEpisodeOptions(int slot);
   absl::Status StartEpisode(int slot, const v1::EpisodeResult& r);
-  void Act();
+  // One actor pass and one Step per worker; false if no episode is live.
+  bool Act();
   absl::StatusOr<bool> Observe(int slot, const v1::EpisodeResult& r, int64_t* added);
   absl::Status Finish(const FinishedEpisode& f);
   void Update(int64_t n);
@@ -161,27 +172,7 @@ class Run {
 };
 
 absl::StatusOr<TrainResult> Run::Execute() {
-  fs::create_directories(fs::path(o_.out_dir) / "actors");
-  for (const auto& f : RunOutputsIn(o_.out_dir))  // temporary files of writes a kill interrupted
-    if (fs::path(f).extension() == nn::kTemporaryFileSuffix) fs::remove(f);
-  const bool resumed = o_.start == StartMode::kResume && fs::exists(Out("state.apck"));
-  if (resumed) {
-    if (absl::Status s = Resume(); !s.ok()) return s;
-  } else if (o_.start == StartMode::kResume) {
-    spdlog::warn("{}: no state.apck (the run stopped before its first checkpoint); starting at episode 0",
-                 o_.out_dir);
-  }
-  // No best episode yet: a best_actor.apck on disk belongs to episodes this run does not count.
-  if (progress_.best_episode < 0) fs::remove(Out("best_actor.apck"));
-  std::vector<std::string> action_names;
-  for (const auto& d : setup_.action_map.dims()) action_names.push_back(d.name);
-  absl::StatusOr<RunLog> log = RunLog::Open(o_.out_dir, action_names,
-                                            resumed ? std::optional(progress_.completed) : std::nullopt,
-                                            o_.progress ? stdout : nullptr);
-  if (!log.ok()) return log.status();
-  log_.emplace(*std::move(log));
-  if (absl::Status s = nn::WriteFileAtomically(Out("config.yaml"), ddpg::ConfigToYaml(c_)); !s.ok()) return s;
-
+  if (absl::Status s = Prepare(); !s.ok()) return s;
   start_ = Clock::now();
   TrainResult result;
   std::optional<Clock::time_point> all_down_since;
@@ -217,8 +208,9 @@ absl::StatusOr<TrainResult> Run::Execute() {
 
     // 1. Actions for every live episode (one actor pass), one Step message per worker.
     t0 = Clock::now();
-    Act();
+    const bool stepping = Act();
     t_act_ += Seconds(t0, Clock::now());
+    if (!stepping) continue;  // no live episode on the workers that are up
     // 2. Updates owed for the transitions of the last cycle, while the servers step.
     const int64_t n_updates = static_cast<int64_t>(pending_updates_);
     pending_updates_ -= static_cast<double>(n_updates);
@@ -231,32 +223,54 @@ absl::StatusOr<TrainResult> Run::Execute() {
     if (!received.ok()) return received;
     t_wait_ += Seconds(t0, Clock::now());
     pending_updates_ += static_cast<double>(added) * c_.updates_per_step;
-    log_->Progress({Now(), progress_.env_steps, progress_.completed, fleet_->in_flight(), c_.episodes,
-                    c_.average_window, setup_.max_steps, progress_.average(),
-                    std::isfinite(progress_.best_return) ? std::optional(progress_.best_return) : std::nullopt,
-                    Sigma()[0]},
-                   false);
+    log_->Progress(Progress(), false);
   }
+  if (absl::Status s = Finalize(&result); !s.ok()) return s;
+  return result;
+}
+
+absl::Status Run::Prepare() {
+  fs::create_directories(fs::path(o_.out_dir) / "actors");
+  for (const auto& f : RunOutputsIn(o_.out_dir))  // temporary files of writes a kill interrupted
+    if (fs::path(f).extension() == nn::kTemporaryFileSuffix) fs::remove(f);
+  const bool resumed = o_.start == StartMode::kResume && fs::exists(Out("state.apck"));
+  if (resumed) {
+    if (absl::Status s = Resume(); !s.ok()) return s;
+  } else if (o_.start == StartMode::kResume) {
+    spdlog::warn("{}: no state.apck (the run stopped before its first checkpoint); starting at episode 0",
+                 o_.out_dir);
+  }
+  // No best episode yet: a best_actor.apck on disk belongs to episodes this run does not count.
+  if (progress_.best_episode < 0) fs::remove(Out("best_actor.apck"));
+  std::vector<std::string> action_names;
+  for (const auto& d : setup_.action_map.dims()) action_names.push_back(d.name);
+  absl::StatusOr<RunLog> log = RunLog::Open(o_.out_dir, action_names,
+                                            resumed ? std::optional(progress_.completed) : std::nullopt,
+                                            o_.progress ? stdout : nullptr);
+  if (!log.ok()) return log.status();
+  log_.emplace(*std::move(log));
+  if (absl::Status s = nn::WriteFileAtomically(Out("config.yaml"), ddpg::ConfigToYaml(c_)); !s.ok()) return s;
+
+  return absl::OkStatus();
+}
+
+absl::Status Run::Finalize(TrainResult* result) {
   Update(static_cast<int64_t>(pending_updates_));  // owed for the last transitions
   fleet_->Close();
-  log_->Progress({Now(), progress_.env_steps, progress_.completed, fleet_->in_flight(), c_.episodes,
-                  c_.average_window, setup_.max_steps, progress_.average(),
-                  std::isfinite(progress_.best_return) ? std::optional(progress_.best_return) : std::nullopt,
-                  Sigma()[0]},
-                 true);
+  log_->Progress(Progress(), true);
   if (absl::Status s = PolicyOf(agent_.actor(), Info("final")).Save(Out("final_actor.apck")); !s.ok()) return s;
   if (absl::Status s = SaveState(); !s.ok()) return s;
-  if (result.reason == StopReason::kCompleted)
-    result.message = "completed " + std::to_string(progress_.completed) + " episodes";
-  result.episodes = static_cast<int>(progress_.completed);
-  result.best_return = progress_.best_return;
-  result.final_average = progress_.average().value_or(0.0);
-  if (absl::Status s = WriteSummary(result); !s.ok()) return s;
+  if (result->reason == StopReason::kCompleted)
+    result->message = "completed " + std::to_string(progress_.completed) + " episodes";
+  result->episodes = static_cast<int>(progress_.completed);
+  result->best_return = progress_.best_return;
+  result->final_average = progress_.average().value_or(0.0);
+  if (absl::Status s = WriteSummary(*result); !s.ok()) return s;
   spdlog::info("{}: best return {:.4f} (episode {}), final average {:.4f}, {:.1f} s wall, "
                "{:.0f} env steps/s, {} updates",
-               result.message, progress_.best_return, progress_.best_episode, result.final_average, Now(),
+               result->message, progress_.best_return, progress_.best_episode, result->final_average, Now(),
                Now() > 0 ? progress_.env_steps / Now() : 0.0, progress_.updates_done);
-  return result;
+  return absl::OkStatus();
 }
 
 absl::Status Run::Resume() {
@@ -299,9 +313,9 @@ absl::Status Run::StartEpisode(int slot, const v1::EpisodeResult& r) {
   return absl::OkStatus();
 }
 
-void Run::Act() {
+bool Run::Act() {
   const std::vector<int> live = fleet_->LiveSlots();
-  if (live.empty()) return;
+  if (live.empty()) return false;
   nn::MatrixF obs(setup_.observation_size, static_cast<int>(live.size()));
   for (size_t j = 0; j < live.size(); ++j)
     for (int i = 0; i < setup_.observation_size; ++i) obs(i, j) = episodes_[live[j]].observation()[i];
@@ -325,6 +339,7 @@ void Run::Act() {
     }
     episodes_[slot].Sent(action);
   });
+  return true;
 }
 
 absl::StatusOr<bool> Run::Observe(int slot, const v1::EpisodeResult& r, int64_t* added) {

@@ -38,6 +38,7 @@ agent:
   target_noise: 0.0
   actor_delay: 1
 noise:                          # Ornstein-Uhlenbeck, MATLAB semantics, on the normalised action
+  type: ou                      # ou | gaussian (i.i.d. N(0, sigma) per decision, same schedule)
   mean: 0.0
   theta: 0.15                   # mean attraction constant
   sigma: [0.1]
@@ -47,7 +48,8 @@ noise:                          # Ornstein-Uhlenbeck, MATLAB semantics, on the n
 divergence:                     # not in the paper: |alpha| > 60 deg or a non-finite state ends
                                 # the episode; every step reward is floored at -penalty_per_step
   alpha_max_deg: 60             # ends the episode with -10 per remaining step
-  penalty_per_step: 10
+  penalty_per_step: 10          # (both sent to the env server as the episode options
+                                # alpha_limit_deg, reward_floor, diverged_step_reward)
   bootstrap_on_truncation: true # the 200-step limit is a time limit, not a terminal state
 checkpoint:
   every_episodes: 200           # whole state (state.apck) for --resume
