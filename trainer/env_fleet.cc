@@ -26,15 +26,18 @@ absl::Status EnvFleet::Connect(std::chrono::milliseconds timeout) {
   int up = 0;
   for (auto& w : workers_) {
     if (Reconnect(w, timeout)) ++up;
-    else spdlog::warn("{}: {}", w.session->target(), w.session->last_error());
+    else spdlog::warn("{}", std::string(last_connect_error_.message()));
   }
-  if (up == 0)
-    return absl::UnavailableError("no env server reachable (" + workers_[0].session->last_error() + ")");
+  if (up == 0) {
+    if (last_connect_error_.code() != absl::StatusCode::kUnavailable) return last_connect_error_;
+    return absl::UnavailableError("no env server reachable (" + std::string(last_connect_error_.message()) + ")");
+  }
   return absl::OkStatus();
 }
 
 bool EnvFleet::Reconnect(Worker& w, std::chrono::milliseconds timeout) {
-  if (!w.session->Open(timeout)) {
+  if (absl::Status s = w.session->Open(timeout); !s.ok()) {
+    last_connect_error_ = s;
     BackOff(w);
     return false;
   }
@@ -64,11 +67,11 @@ EnvSession* EnvFleet::AnySession() {
   return nullptr;
 }
 
-void EnvFleet::Down(Worker& w) {
+void EnvFleet::Down(Worker& w, const absl::Status& why) {
   int running = 0;
   for (const auto& s : w.slots) running += s.live ? 1 : 0;
   spdlog::warn("lost {}: {}; its {} running episodes are dropped, retrying with backoff",
-               w.session->target(), w.session->last_error(), running);
+               w.session->target(), std::string(why.message()), running);
   DropSlots(w);
   w.session->Close();
   BackOff(w);
@@ -110,10 +113,10 @@ absl::Status EnvFleet::StartEpisodes(
     }
     if (order.empty()) continue;
     v1::SessionResponse response;
-    if (!w.session->Call(&request, &response)) {
+    if (absl::Status s = w.session->Call(&request, &response); !s.ok()) {
       if (w.session->is_open())  // an in-band error: our request is wrong
-        return absl::FailedPreconditionError("env server rejected a reset: " + w.session->last_error());
-      Down(w);
+        return absl::FailedPreconditionError("env server rejected a reset: " + std::string(s.message()));
+      Down(w, s);
       continue;
     }
     if (response.reset().episodes_size() != static_cast<int>(order.size()))
@@ -157,8 +160,8 @@ void EnvFleet::SendSteps(
       action_of(static_cast<int>(wi) * options_.episodes_per_worker + k, item->mutable_action());
     }
     if (step->steps_size() == 0) continue;
-    if (w.session->Send(&request)) w.sent = true;
-    else Down(w);
+    if (absl::Status s = w.session->Send(&request); s.ok()) w.sent = true;
+    else Down(w, s);
   }
 }
 
@@ -169,8 +172,8 @@ absl::Status EnvFleet::ReceiveSteps(
     if (!w.sent) continue;
     w.sent = false;
     v1::SessionResponse response;
-    if (!w.session->Receive(&response)) {
-      Down(w);
+    if (absl::Status s = w.session->Receive(&response); !s.ok()) {
+      Down(w, s);
       continue;
     }
     if (response.has_error())

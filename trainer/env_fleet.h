@@ -93,14 +93,15 @@ class EnvFleet {
   };
 
   bool Reconnect(Worker& w, std::chrono::milliseconds timeout);
-  // Lost stream: its episodes are abandoned, it is retried after the backoff.
-  void Down(Worker& w);
+  // Lost stream (`why`): its episodes are abandoned, it is retried after the backoff.
+  void Down(Worker& w, const absl::Status& why);
   void DropSlots(Worker& w);
   void BackOff(Worker& w);
 
   FleetOptions options_;
   std::vector<Worker> workers_;
   int64_t in_flight_ = 0, abandoned_ = 0, reconnects_ = 0;
+  absl::Status last_connect_error_;
 };
 
 }  // namespace aeropilot::trainer

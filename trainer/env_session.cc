@@ -51,7 +51,7 @@ EnvSession::EnvSession(std::string target, rpc::ClientSecurityOptions security)
 
 EnvSession::~EnvSession() { Close(); }
 
-bool EnvSession::Open(std::chrono::milliseconds timeout) {
+absl::Status EnvSession::Open(std::chrono::milliseconds timeout) {
   Close();
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
@@ -63,14 +63,10 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
   std::string error;
   bool created = false;
   channel_ = SharedChannel(target_, security_, args, &error, &created);
-  if (!channel_) {
-    last_error_ = error;
-    return false;
-  }
+  if (!channel_) return absl::InvalidArgumentError(error);
   if (!channel_->WaitForConnected(std::chrono::system_clock::now() + timeout)) {
-    last_error_ = "cannot connect to " + target_;
     channel_.reset();
-    return false;
+    return absl::UnavailableError("cannot connect to " + target_);
   }
   if (created) {
     // Returns at the deadline (the state stays READY), polling meanwhile.
@@ -80,58 +76,50 @@ bool EnvSession::Open(std::chrono::milliseconds timeout) {
   stub_ = v1::EnvService::NewStub(channel_);
   context_ = std::make_unique<grpc::ClientContext>();
   stream_ = stub_->Session(context_.get());
-  if (!stream_) {
-    last_error_ = "cannot open a Session stream on " + target_;
-    return false;
-  }
-  return true;
+  if (!stream_) return absl::UnavailableError("cannot open a Session stream on " + target_);
+  return absl::OkStatus();
 }
 
-void EnvSession::Broken(const std::string& what) {
-  last_error_ = what + " on " + target_;
+absl::Status EnvSession::Broken(const std::string& what, absl::StatusCode code) {
+  std::string message = what + " on " + target_;
   // No TryCancel here: after a failed Read or Write the call is over and
   // Finish returns its real status (UNAUTHENTICATED, UNAVAILABLE, ...); a
   // cancel first would replace it with CANCELLED.
   if (stream_) {
     grpc::Status status = stream_->Finish();
-    if (!status.ok()) last_error_ += " (" + status.error_message() + ")";
+    if (!status.ok()) message += " (" + status.error_message() + ")";
   }
   stream_.reset();
   context_.reset();
+  return absl::Status(code, message);
 }
 
-bool EnvSession::Send(v1::SessionRequest* request) {
-  if (!stream_) return false;
+absl::Status EnvSession::Send(v1::SessionRequest* request) {
+  if (!stream_) return absl::UnavailableError("no open stream to " + target_);
   request->set_request_id(next_request_id_++);
-  if (!stream_->Write(*request)) {
-    Broken("stream write failed");
-    return false;
-  }
-  return true;
+  if (!stream_->Write(*request)) return Broken("stream write failed");
+  return absl::OkStatus();
 }
 
-bool EnvSession::Receive(v1::SessionResponse* response) {
-  if (!stream_) return false;
-  if (!stream_->Read(response)) {
-    Broken("stream closed by the server");
-    return false;
-  }
-  return true;
+absl::Status EnvSession::Receive(v1::SessionResponse* response) {
+  if (!stream_) return absl::UnavailableError("no open stream to " + target_);
+  if (!stream_->Read(response)) return Broken("stream closed by the server");
+  return absl::OkStatus();
 }
 
-bool EnvSession::Call(v1::SessionRequest* request, v1::SessionResponse* response) {
-  if (!Send(request) || !Receive(response)) return false;
+absl::Status EnvSession::Call(v1::SessionRequest* request, v1::SessionResponse* response) {
+  if (absl::Status s = Send(request); !s.ok()) return s;
+  if (absl::Status s = Receive(response); !s.ok()) return s;
   if (response->request_id() != request->request_id()) {
     if (context_) context_->TryCancel();  // the stream is alive: end it before Finish
-    Broken("response id " + std::to_string(response->request_id()) + " for request " +
-           std::to_string(request->request_id()));
-    return false;
+    return Broken("response id " + std::to_string(response->request_id()) + " for request " +
+                      std::to_string(request->request_id()),
+                  absl::StatusCode::kInternal);
   }
-  if (response->has_error()) {
-    last_error_ = std::to_string(response->error().code()) + ": " + response->error().message();
-    return false;
-  }
-  return true;
+  // google.rpc codes are absl's.
+  if (response->has_error())
+    return absl::Status(static_cast<absl::StatusCode>(response->error().code()), response->error().message());
+  return absl::OkStatus();
 }
 
 void EnvSession::Close() {

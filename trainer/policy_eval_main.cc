@@ -81,8 +81,8 @@ int main(int argc, char** argv) {
   }
 
   trainer::EnvSession session(target, security);
-  if (!session.Open(std::chrono::seconds(5))) {
-    std::cerr << session.last_error() << "\n";
+  if (absl::Status s = session.Open(std::chrono::seconds(5)); !s.ok()) {
+    std::cerr << s.message() << "\n";
     return 1;
   }
   v1::SessionRequest req;
@@ -96,8 +96,8 @@ int main(int argc, char** argv) {
     o->set_substeps(substeps);
     o->set_max_steps(max_steps);
   }
-  if (!session.Call(&req, &resp)) {
-    std::cerr << "reset: " << session.last_error() << "\n";
+  if (absl::Status s = session.Call(&req, &resp); !s.ok()) {
+    std::cerr << "reset: " << s.message() << "\n";
     return 1;
   }
   struct Ep {
@@ -145,8 +145,8 @@ int main(int argc, char** argv) {
         eps[live[j]].gain_sum[k] += actions(k, j);
       }
     }
-    if (!session.Call(&req, &resp)) {
-      std::cerr << "step: " << session.last_error() << "\n";
+    if (absl::Status s = session.Call(&req, &resp); !s.ok()) {
+      std::cerr << "step: " << s.message() << "\n";
       return 1;
     }
     for (size_t j = 0; j < live.size(); ++j) {

@@ -173,8 +173,8 @@ absl::StatusOr<v1::GetSpecResponse> FetchSpec(EnvSession& session) {
   v1::SessionRequest request;
   request.mutable_spec();
   v1::SessionResponse response;
-  if (!session.Call(&request, &response))
-    return absl::UnavailableError("GetSpec: " + session.last_error());
+  if (absl::Status s = session.Call(&request, &response); !s.ok())
+    return absl::Status(s.code(), "GetSpec: " + std::string(s.message()));
   if (!response.has_spec()) return absl::InternalError("GetSpec: the env server answered another kind");
   return std::move(*response.mutable_spec());
 }
@@ -183,10 +183,10 @@ absl::Status CheckEpisodeOptions(EnvSession& session, const v1::EpisodeOptions& 
   v1::SessionRequest request;
   *request.mutable_reset()->add_episodes()->mutable_options() = options;
   v1::SessionResponse response;
-  if (!session.Call(&request, &response)) {
-    if (!session.is_open()) return absl::UnavailableError(session.last_error());
+  if (absl::Status s = session.Call(&request, &response); !s.ok()) {
+    if (!session.is_open()) return s;
     // "episodes[0].options.<option>: ..." from the server.
-    const std::string message = response.has_error() ? response.error().message() : session.last_error();
+    const std::string message(s.message());
     std::string field = "env";
     const size_t at = message.find("options.");
     if (at != std::string::npos) {
@@ -200,8 +200,8 @@ absl::Status CheckEpisodeOptions(EnvSession& session, const v1::EpisodeOptions& 
   }
   v1::SessionRequest close;
   for (const auto& e : response.reset().episodes()) close.mutable_close()->add_episode_ids(e.episode_id());
-  if (!session.Call(&close, &response))
-    return absl::UnavailableError("closing the checked episode: " + session.last_error());
+  if (absl::Status s = session.Call(&close, &response); !s.ok())
+    return absl::Status(s.code(), "closing the checked episode: " + std::string(s.message()));
   return absl::OkStatus();
 }
 

@@ -32,16 +32,16 @@ class TrainerAccessTest : public testing::CertificateTest {
   // One Reset over a fresh session; false with the session's error.
   bool ResetOne(const rpc::ClientSecurityOptions& security, std::string* error) {
     EnvSession session(server_->address(), security);
-    if (!session.Open(std::chrono::seconds(3))) {
-      *error = session.last_error();
+    if (absl::Status s = session.Open(std::chrono::seconds(3)); !s.ok()) {
+      *error = std::string(s.message());
       return false;
     }
     v1::SessionRequest request;
     request.mutable_reset()->add_episodes();
     v1::SessionResponse response;
-    const bool ok = session.Call(&request, &response);
-    *error = session.last_error();
-    return ok && response.reset().episodes_size() == 1;
+    const absl::Status s = session.Call(&request, &response);
+    *error = std::string(s.message());
+    return s.ok() && response.reset().episodes_size() == 1;
   }
 
   std::unique_ptr<env::EnvServer> server_;
@@ -74,8 +74,9 @@ TEST_F(TrainerAccessTest, BadSettingsAreReportedByOpen) {
   rpc::ClientSecurityOptions security;
   security.tls_ca_file = "/nonexistent/ca.pem";
   EnvSession session(server_->address(), security);
-  EXPECT_FALSE(session.Open(std::chrono::seconds(1)));
-  EXPECT_EQ(session.last_error().rfind("--tls-ca: cannot read", 0), 0u) << session.last_error();
+  const absl::Status s = session.Open(std::chrono::seconds(1));
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message().rfind("--tls-ca: cannot read", 0), 0u) << s;
 }
 
 }  // namespace

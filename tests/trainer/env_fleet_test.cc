@@ -108,7 +108,7 @@ TEST(EnvFleet, NoReachableServerIsUnavailable) {
 TEST(RunSetup, SizesBoundsAndDefaultsComeFromTheServersSpec) {
   auto server = StartServer();
   EnvSession session(server->address());
-  ASSERT_TRUE(session.Open(std::chrono::seconds(5))) << session.last_error();
+  ASSERT_TRUE(session.Open(std::chrono::seconds(5)).ok());
   const absl::StatusOr<v1::GetSpecResponse> spec = FetchSpec(session);
   ASSERT_TRUE(spec.ok()) << spec.status();
 

@@ -34,7 +34,8 @@ void CreateEpisode(EnvSession& session) {
   aeropilot::v1::SessionRequest request;
   request.mutable_reset()->add_episodes()->mutable_options()->set_seed(7);
   aeropilot::v1::SessionResponse response;
-  ASSERT_TRUE(session.Call(&request, &response)) << session.last_error();
+  const absl::Status s = session.Call(&request, &response);
+  ASSERT_TRUE(s.ok()) << s;
   ASSERT_EQ(response.reset().episodes_size(), 1);
 }
 
@@ -50,7 +51,7 @@ TEST(EnvSessionSpread, StreamsToAMultiAddressTargetAreSpreadEvenly) {
   std::vector<std::unique_ptr<EnvSession>> sessions;
   for (int i = 0; i < 6; ++i) {
     sessions.push_back(std::make_unique<EnvSession>(target));
-    ASSERT_TRUE(sessions.back()->Open(std::chrono::seconds(5))) << sessions.back()->last_error();
+    ASSERT_TRUE(sessions.back()->Open(std::chrono::seconds(5)).ok());
   }
   for (auto& session : sessions) CreateEpisode(*session);
 
@@ -78,13 +79,13 @@ TEST(EnvSessionSpread, StreamsToAMultiAddressTargetAreSpreadEvenly) {
 TEST(EnvSessionSpread, ASessionReopensAfterTheOthersClosed) {
   auto server = StartServer("only");
   EnvSession a(server->address()), b(server->address());
-  ASSERT_TRUE(a.Open(std::chrono::seconds(5))) << a.last_error();
+  ASSERT_TRUE(a.Open(std::chrono::seconds(5)).ok());
   CreateEpisode(a);
   a.Close();
   // The shared channel went away with its last holder; a fresh one connects.
-  ASSERT_TRUE(b.Open(std::chrono::seconds(5))) << b.last_error();
+  ASSERT_TRUE(b.Open(std::chrono::seconds(5)).ok());
   CreateEpisode(b);
-  ASSERT_TRUE(a.Open(std::chrono::seconds(5))) << a.last_error();
+  ASSERT_TRUE(a.Open(std::chrono::seconds(5)).ok());
   CreateEpisode(a);
 }
 
