@@ -38,7 +38,7 @@ if ((episodes > 0)); then
   out=${OUT_DIR:-runs/quickstart}
   echo "training $episodes episodes of trainer/configs/aeropilot.yaml into $out"
   build/bin/aeropilot-train --config trainer/configs/aeropilot.yaml --target "$target" \
-    --episodes "$episodes" --seed "${SEED:-1}" --out "$out"
+    --episodes "$episodes" --seed "${SEED:-1}" --out "$out" --force  # quick start's own folder: rerunnable
   start_server aeropilot-eval-server
   echo "eval server at $address"
   build/bin/aeropilot-evaluate --address "$address" --checkpoint "$out/final_actor.apck" \

@@ -54,8 +54,10 @@ train() {  # name config seed [flags...]
   rm -rf "$dir"
   mkdir -p "$dir"
   echo "== $name seed $seed: aeropilot-train --config $config --seed $seed $*" | tee "$dir/command.txt"
+  # --force: the folder already holds command.txt and train.log (the trainer
+  # refuses a new run into a non-empty --out otherwise; --force keeps them).
   "$bin/aeropilot-train" --config "$root/trainer/configs/$config" --target "$target" --out "$dir" \
-    --seed "$seed" --quiet "$@" > "$dir/train.log" 2>&1
+    --force --seed "$seed" --quiet "$@" > "$dir/train.log" 2>&1
   tail -1 "$dir/train.log"
   if grep -q '"action_mode": "gains"' "$dir/final_actor.apck" 2>/dev/null || \
      head -c 4000 "$dir/final_actor.apck" | grep -q '"action_mode":"gains"'; then
