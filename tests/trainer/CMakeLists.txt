@@ -19,3 +19,12 @@ add_test(NAME trainer_cli_test
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/train_cli_test.py
                  ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(trainer_cli_test PROPERTIES LABELS trainer TIMEOUT 300)
+# Same seed, same policy bytes on any host of the build's numeric level; only
+# meaningful at the level the digest was made at (sanitizer and fuzz trees
+# build at the compiler's default level and skip it).
+if(AEROPILOT_MARCH STREQUAL "x86-64-v3")
+  add_test(NAME trainer_reproducible_run_test
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/reproducible_run_test.py
+                   ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+  set_tests_properties(trainer_reproducible_run_test PROPERTIES LABELS trainer TIMEOUT 300)
+endif()

@@ -20,8 +20,8 @@ std::unique_ptr<env::EnvServer> StartServer() {
   config.address = "127.0.0.1:0";
   config.threads = 1;
   auto server = std::make_unique<env::EnvServer>(config);
-  std::string error;
-  EXPECT_TRUE(server->Start(&error)) << error;
+  const absl::Status started = server->Start();
+  EXPECT_TRUE(started.ok()) << started;
   return server;
 }
 
