@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# Installs what aeropilot needs from Debian 12's archive (as root); a no-op
-# when everything is there already.
+# Installs what aeropilot needs: Debian 12 packages (as root) for the C++ build,
+# then the Python virtual environment <repo>/.venv with the client package and
+# its test extras from PyPI (python_venv below). A no-op where everything is
+# there already.
 set -euo pipefail
+cd "$(dirname "$0")/.."
 
 PACKAGES=(
   cmake g++ make pkg-config git
@@ -21,12 +24,41 @@ for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 if ((${#missing[@]} == 0)); then
-  echo "install_deps: all ${#PACKAGES[@]} packages present"
-  exit 0
+  echo "install_deps: all ${#PACKAGES[@]} Debian packages present"
+else
+  echo "install_deps: installing ${missing[*]}"
+  SUDO=""
+  [[ $(id -u) -ne 0 ]] && SUDO=sudo
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
-echo "install_deps: installing ${missing[*]}"
-SUDO=""
-[[ $(id -u) -ne 0 ]] && SUDO=sudo
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+
+# The project's Python: a venv at .venv (CMake's AEROPILOT_PYTHON) made from
+# Debian's /usr/bin/python3, which python3-venv above guarantees on any Debian 12
+# machine (a pyenv python3 first on PATH is a property of one image, not of
+# Debian), filled from PyPI: the client with its test and plot extras, plus its
+# build requirements so that the CMake build can reinstall it without build
+# isolation whenever client/python or proto/ changes. Kept when its stamp
+# matches client/python/pyproject.toml and setup.py.
+python_venv() {
+  local venv=.venv stamp=.venv/aeropilot-deps.sha256 want
+  want=$(cat client/python/pyproject.toml client/python/setup.py | sha256sum | cut -d' ' -f1)
+  if [[ -x $venv/bin/python && -f $stamp && $(cat "$stamp") == "$want" ]]; then
+    echo "install_deps: $venv up to date"
+    return
+  fi
+  local start=$SECONDS
+  [[ -x $venv/bin/python ]] || /usr/bin/python3 -m venv "$venv"
+  local build_requires
+  build_requires=$("$venv/bin/python" -c 'import sys, tomllib
+print(" ".join(tomllib.load(open(sys.argv[1], "rb"))["build-system"]["requires"]))' \
+    client/python/pyproject.toml)
+  # shellcheck disable=SC2086  # one word per requirement
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip $build_requires wheel
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "./client/python[test,plots,docs]"
+  echo "$want" >"$stamp"
+  echo "install_deps: $venv ready in $((SECONDS - start)) s ($("$venv/bin/python" -c \
+    'import grpc, google.protobuf as p, gymnasium as g; print(f"grpcio {grpc.__version__}, protobuf {p.__version__}, gymnasium {g.__version__}")'))"
+}
+python_venv

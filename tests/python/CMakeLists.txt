@@ -1,9 +1,8 @@
-# The Python client's pytest suite, one ctest entry per *_test.py file. Each
-# file's run starts its own aeropilot-env-server from this build on a free
-# loopback port. Debian's interpreter is used on purpose: it sees
-# python3-grpcio, python3-protobuf and numpy (a pyenv python3 on PATH does not).
-set(AEROPILOT_PYTHON /usr/bin/python3 CACHE FILEPATH
-    "Python interpreter with grpcio, protobuf, numpy and pytest")
+# The Python client's pytest suite, one ctest entry per *_test.py file, run
+# with the project's Python (AEROPILOT_PYTHON, client/python/CMakeLists.txt:
+# the venv of tools/install_deps.sh, with the package installed by the target
+# aeropilot_python_package). Each file's run starts its own
+# aeropilot-env-server from this build on a free loopback port.
 file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.py)
 foreach(test_file ${python_tests})
   get_filename_component(name ${test_file} NAME_WE)

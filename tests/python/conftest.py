@@ -1,5 +1,7 @@
-"""Fixtures: an aeropilot-env-server on a free loopback port, and the package on sys.path.
+"""Fixtures: an aeropilot-env-server on a free loopback port.
 
+The package under test is the one installed in the interpreter running pytest
+(the project's venv, AEROPILOT_PYTHON; the build reinstalls it on every change).
 The server binary is looked up in $AEROPILOT_BIN_DIR (default: the repository's
 build/bin). Tests skip, saying why, only when that binary does not exist.
 """
@@ -8,15 +10,13 @@ import os
 import pathlib
 import re
 import subprocess
-import sys
 import threading
 
 import pytest
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "client" / "python"))
+import aeropilot
 
-import aeropilot  # noqa: E402  (needs the path above)
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 BIN_DIR = pathlib.Path(os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
 SERVER = BIN_DIR / "aeropilot-env-server"

@@ -1,5 +1,4 @@
 """python -m aeropilot.fly: the README's main job."""
-import os
 import re
 import subprocess
 import sys
@@ -8,13 +7,12 @@ import numpy as np
 
 import aeropilot
 
-from conftest import REPO
 
 
 def run_fly(*args):
-    env = dict(os.environ, PYTHONPATH=str(REPO / "client" / "python"))
+    # sys.executable is the project's venv, where the package is installed.
     return subprocess.run([sys.executable, "-m", "aeropilot.fly", *args],
-                          capture_output=True, text=True, env=env, timeout=120)
+                          capture_output=True, text=True, timeout=120)
 
 
 def test_fly_prints_the_returns_of_its_episodes(target):

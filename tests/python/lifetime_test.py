@@ -71,12 +71,10 @@ def test_env_outlives_the_idle_expiry_of_its_episode():
 
 
 def test_a_killed_client_leaves_no_stream_episodes_behind(target, live_episodes):
-    import os
     import signal
     import subprocess
     import sys
 
-    from conftest import REPO
     before = live_episodes()
     script = ("import sys, aeropilot\n"
               f"v = aeropilot.VectorAirframeEnv({target!r}, 8)\n"
@@ -84,8 +82,7 @@ def test_a_killed_client_leaves_no_stream_episodes_behind(target, live_episodes)
               "print('ready', flush=True)\n"
               "sys.stdin.read()\n")
     child = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE,
-                             stdout=subprocess.PIPE, text=True,
-                             env=dict(os.environ, PYTHONPATH=str(REPO / "client" / "python")))
+                             stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout.readline().strip() == "ready"
         assert live_episodes() == before + 8

@@ -100,7 +100,13 @@ def test_diverging_gains_terminate_the_episode(env):
         if terminated:
             break
     assert terminated and not truncated and k < 50
-    assert not np.all(np.isfinite(obs))
+    # The observation rule (aeropilot.observations): finite and inside the
+    # space, the raw (non-finite) state in info.
+    assert np.all(np.isfinite(obs)) and obs in env.observation_space
+    assert info["observation_clipped"]
+    raw = np.array([info["alpha"], info["mach"], info["h"]])
+    assert not np.all(np.isfinite(raw))
+    assert np.isfinite(reward)
     # SPEC/episode.h: the diverged episode is charged -10 per remaining step.
     assert reward == pytest.approx(-10.0 * (200 - k + 1), rel=0.01)
     with pytest.raises(aeropilot.EnvError) as err:
@@ -108,3 +114,28 @@ def test_diverging_gains_terminate_the_episode(env):
     assert err.value.code.name == "FAILED_PRECONDITION"
     obs, info = env.reset(seed=0)
     assert np.all(np.isfinite(obs))
+
+
+def test_divergence_options_are_the_servers_rule(env):
+    """alpha_limit_deg, reward_floor and diverged_step_reward pass through;
+    the server decides terminated and the reward."""
+    options = {"alpha0_deg": 0.0, "mach0": 3.0, "h0_m": 10000.0,
+               "alpha_limit_deg": 30.0, "reward_floor": -4.0, "diverged_step_reward": -4.0}
+    _, info = env.reset(seed=0, options=options)
+    for key, value in options.items():
+        assert info["options"][key] == value
+    wild = [3.0, 0.05, 100.0, 2.0]
+    rewards = []
+    for k in range(1, 201):
+        obs, reward, terminated, truncated, info = env.step(wild)
+        rewards.append(reward)
+        if terminated:
+            break
+    assert terminated and not truncated
+    assert abs(info["alpha"]) > np.radians(30.0) and np.isfinite(info["alpha"])
+    assert obs in env.observation_space
+    assert all(r >= -4.0 for r in rewards[:-1])
+    # The last step: its own (floored) reward plus -4 for each step not flown.
+    assert -4.0 * (200 - k + 1) <= rewards[-1] <= -4.0 * (200 - k) + 1e-9
+    with pytest.raises(aeropilot.InvalidArgumentError, match="alpha_limit_deg"):
+        env.reset(options={"alpha_limit_deg": -1.0})

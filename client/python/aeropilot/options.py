@@ -8,7 +8,10 @@ import numbers
 
 from aeropilot.v1 import env_pb2
 
-FLOAT_KEYS = ("alpha0_deg", "mach0", "h0_m", "command_mps2")
+# The divergence rule (alpha_limit_deg, reward_floor, diverged_step_reward) is the
+# server's: it decides terminated and the reward; the client only passes them on.
+FLOAT_KEYS = ("alpha0_deg", "mach0", "h0_m", "command_mps2",
+              "alpha_limit_deg", "reward_floor", "diverged_step_reward")
 UINT_KEYS = ("substeps", "max_steps")
 REWARDS = {"shaped": env_pb2.REWARD_VARIANT_SHAPED,
            "unshaped": env_pb2.REWARD_VARIANT_UNSHAPED}

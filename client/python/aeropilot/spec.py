@@ -1,11 +1,11 @@
 """The server's description of spaces, options and limits (GetSpec)."""
 import math
 
+import gymnasium
 import numpy as np
 
 from aeropilot.channel import env_stub, open_channel
 from aeropilot.errors import rpc_errors
-from aeropilot.spaces import Box
 from aeropilot.v1 import env_pb2
 
 
@@ -34,13 +34,30 @@ class EnvSpec:
                        for field in limits.DESCRIPTOR.fields}
 
     def observation_space(self, action_mode="gains"):
-        """The observation Box of an action mode ("gains" or "fin")."""
-        return _box(self._pick(action_mode, self.proto.observation_gains,
-                               self.proto.observation_fin))
+        """The server's observation Box of an action mode ("gains" or "fin"),
+        infinite bounds included (AirframeEnv's space is the finite one of
+        aeropilot.observations)."""
+        return _box(self._observation(action_mode))
 
     def action_space(self, action_mode="gains"):
-        """The action Box of an action mode ("gains" or "fin")."""
-        return _box(self._pick(action_mode, self.proto.action_gains, self.proto.action_fin))
+        """The server's (physical) action Box of an action mode ("gains" or "fin")."""
+        return _box(self._action(action_mode))
+
+    def observation_names(self, action_mode="gains"):
+        """(names, units) of the observation's dimensions."""
+        dims = self._observation(action_mode).dims
+        return tuple(d.name for d in dims), tuple(d.unit for d in dims)
+
+    def action_names(self, action_mode="gains"):
+        """(names, units) of the action's dimensions."""
+        dims = self._action(action_mode).dims
+        return tuple(d.name for d in dims), tuple(d.unit for d in dims)
+
+    def _observation(self, action_mode):
+        return self._pick(action_mode, self.proto.observation_gains, self.proto.observation_fin)
+
+    def _action(self, action_mode):
+        return self._pick(action_mode, self.proto.action_gains, self.proto.action_fin)
 
     @staticmethod
     def _pick(action_mode, gains, fin):
@@ -56,9 +73,8 @@ class EnvSpec:
 
 
 def _box(space):
-    return Box(low=[d.low for d in space.dims], high=[d.high for d in space.dims],
-               dtype=np.float64, names=[d.name for d in space.dims],
-               units=[d.unit for d in space.dims])
+    return gymnasium.spaces.Box(low=np.array([d.low for d in space.dims]),
+                                high=np.array([d.high for d in space.dims]), dtype=np.float64)
 
 
 def fetch_spec(stub, target=None, timeout=None):

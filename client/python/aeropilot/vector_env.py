@@ -1,178 +1,202 @@
-"""VectorAirframeEnv: many airframe episodes over one Session stream."""
-import re
+"""VectorAirframeEnv: many airframe episodes over one Session stream, Gymnasium's vector API."""
+import collections
 
+import gymnasium
 import numpy as np
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
 
+from aeropilot import batch
 from aeropilot import options as opts
-from aeropilot import results
+from aeropilot.actions import ActionMap
 from aeropilot.channel import env_stub, open_channel
-from aeropilot.errors import EnvError, error_from_status
+from aeropilot.errors import EnvError
+from aeropilot.observations import ObservationMap
 from aeropilot.session import SessionStream
-from aeropilot.spaces import Box
 from aeropilot.spec import fetch_spec
-from aeropilot.v1 import env_pb2
 
-_SEED_DRAW_HIGH = 2**63
+_SEED_DRAW_HIGH = 2**63  # as AirframeEnv: seeds drawn by a sub-env's generator
 
 
-class VectorAirframeEnv:
+class VectorAirframeEnv(gymnasium.vector.VectorEnv):
     """``num_envs`` episodes stepped together, numpy arrays in and out.
 
-    ``VectorAirframeEnv(target, num_envs, **defaults)`` opens one Session
-    stream; its episodes belong to the stream and are freed when it closes.
-    ``defaults`` are episode options as for AirframeEnv; ``security`` (an
-    aeropilot.ClientSecurity) sets TLS / mTLS and the bearer token.
+    ``VectorAirframeEnv(target, num_envs, action_mode="gains",
+    normalize_actions=False, autoreset_mode=AutoresetMode.NEXT_STEP,
+    batch_size=None, **defaults)`` opens one Session stream (``max_episode_steps``,
+    which gymnasium.make_vec passes, is a default max_steps); its episodes
+    belong to the stream and are freed when it closes. Spaces, options,
+    the finite-observation rule and ``normalize_actions`` are AirframeEnv's;
+    ``security`` (an aeropilot.ClientSecurity) sets TLS / mTLS and the
+    bearer token.
 
     ``reset(seed=None, options=None) -> (obs, infos)``: ``seed`` an int gives
     sub-env i the seed ``seed + i`` (a sequence gives one seed per sub-env);
     ``options``, one dict, applies to every sub-env for this reset, or a
-    sequence of num_envs dicts gives each sub-env its own.
-    ``step(actions) -> (obs, rewards, terminated, truncated, infos)`` with
-    ``actions`` of shape (num_envs, action_dim); obs has shape (num_envs,
-    obs_dim); rewards, terminated and truncated are arrays of num_envs;
-    infos is a dict of arrays (the full-state keys of AirframeEnv's info, plus
-    step, seed, episode_id and ``autoreset``).
+    sequence of num_envs dicts gives each sub-env its own;
+    ``options={"reset_mask": mask}`` (a bool array of num_envs) resets only
+    those sub-envs (the others keep their episode; their rows of ``obs`` are
+    their last observations).
+    ``step(actions) -> (obs, rewards, terminations, truncations, infos)``
+    with ``actions`` of shape (num_envs, action_dim). ``infos`` is a dict of
+    arrays (the state keys of AirframeEnv's info, step, seed, episode_id,
+    observation_clipped), each key ``k`` with its bool mask ``_k``.
 
-    Auto-reset is Gymnasium's next-step mode: when a sub-env's episode ends
-    (terminated or truncated), the following ``step()`` call resets that
-    sub-env instead of stepping it, ignoring its action, and returns its
-    reset observation with reward 0 and terminated = truncated = False
-    (``infos["autoreset"]`` is True for it). Like Gymnasium's own auto-reset,
-    this reset uses the constructor's defaults only (not reset()'s options,
-    except that the current action_mode is kept);
-    its seed is drawn from the sub-env's generator if reset() was seeded,
-    else the server picks a fresh one.
+    ``autoreset_mode`` (``metadata["autoreset_mode"]``), as Gymnasium's:
+    NEXT_STEP: the ``step()`` after a sub-env's episode ended resets it
+    instead of stepping it (its action ignored) and returns its reset
+    observation with reward 0 and no end flags (``infos["autoreset"]``);
+    SAME_STEP: an ended sub-env is reset within the same ``step()``, which
+    returns the reset observation, the ended episode's last one in
+    ``infos["final_obs"]`` and its info in ``infos["final_info"]`` (masks
+    ``_final_obs``/``_final_info``); DISABLED: no reset but
+    ``reset(options={"reset_mask": ...})`` (stepping an ended episode is the
+    server's FAILED_PRECONDITION). Auto-resets use the constructor's
+    defaults; their seeds are drawn from the sub-env's generator if reset()
+    was seeded, else the server picks fresh ones.
+
+    Asynchronous stepping, so that a learner computes while the server steps:
+    ``step_async(actions)`` then ``step_wait()``; and EnvPool's form,
+    ``async_reset()``, then ``recv()`` -> the results of ``batch_size``
+    sub-envs (``infos["env_id"]`` says which) and ``send(actions, env_ids)``
+    for them, with up to ``num_envs / batch_size`` batches in flight.
 
     Server errors raise ``EnvError`` (``InvalidArgumentError`` for bad input);
     an error leaves the sub-envs as they were, and the env stays usable. One
     env is for one thread at a time.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": "NextStep"}
-    render_mode = None
-
-    def __init__(self, target="localhost:50051", num_envs=1, *, timeout=30.0, security=None,
+    def __init__(self, target="localhost:50051", num_envs=1, *, action_mode="gains",
+                 normalize_actions=False, autoreset_mode=AutoresetMode.NEXT_STEP,
+                 batch_size=None, timeout=30.0, security=None, max_episode_steps=None,
                  **defaults):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs: expected a positive integer, got {num_envs!r}")
         self.num_envs = int(num_envs)
-        self._defaults = opts.check_options(defaults, "defaults")
+        self.batch_size = self.num_envs if batch_size is None else int(batch_size)
+        if not 1 <= self.batch_size <= self.num_envs:
+            raise ValueError(f"batch_size: expected 1 to num_envs ({self.num_envs}), "
+                             f"got {batch_size!r}")
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {"render_modes": [], "autoreset_mode": self.autoreset_mode}
+        self.render_mode = None
+        self.action_mode = opts.check_options({"action_mode": action_mode})["action_mode"]
+        self._defaults = opts.check_options({**defaults, "action_mode": action_mode}, "defaults")
         self.target = target
         self._channel = open_channel(target, security)
         try:
             stub = env_stub(self._channel)
             self.server_spec = fetch_spec(stub, target, timeout)
+            if max_episode_steps is not None:
+                # gymnasium.make_vec passes the registered TimeLimit: here the
+                # server truncates, so it becomes max_steps (unless that is given).
+                self._defaults.setdefault("max_steps", opts.check_options(
+                    {"max_steps": max_episode_steps}, "max_episode_steps")["max_steps"])
             self._session = SessionStream(stub, target)
         except BaseException:
             self._channel.close()
             raise
-        self._set_spaces(self._defaults.get("action_mode", "gains"))
-        self._ids = [0] * self.num_envs
-        self._seeds = np.zeros(self.num_envs, dtype=np.uint64)
-        self._rngs = [None] * self.num_envs
-        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._actions = ActionMap(self.server_spec.action_space(action_mode), normalize_actions)
+        self._observations = ObservationMap(self.server_spec.observation_space(action_mode),
+                                            self.server_spec.observation_names(action_mode)[0])
+        self.single_action_space = self._actions.space
+        self.single_observation_space = self._observations.space
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        n = self.num_envs
+        self._ids = [0] * n                       # the server's episode ids
+        self._seeds = np.zeros(n, dtype=np.uint64)
+        self._rngs = [None] * n                   # per sub-env, as AirframeEnv.np_random
+        self._obs = np.tile(self._observations.centre, (n, 1))  # last observations
+        self._needs_reset = np.zeros(n, dtype=bool)  # NEXT_STEP: reset on the next step
+        self._in_flight = np.zeros(n, dtype=bool)
+        self._pending = collections.deque()       # tickets of send()/async_reset()
+        self._step_ticket = None                  # ticket of step_async()
         self._reset_done = False
-        self._closed = False
+
+    # -- Gymnasium vector API -----------------------------------------------------------
 
     def reset(self, *, seed=None, options=None):
-        self._require_open()
+        self._require_idle()
+        options = dict(options) if hasattr(options, "items") else options
+        mask = None
+        if options is not None and hasattr(options, "items") and "reset_mask" in options:
+            mask = _check_mask(options.pop("reset_mask"), self.num_envs)
+        env_ids = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
+        if mask is None and not self._reset_done and isinstance(seed, (int, np.integer)):
+            super().reset(seed=int(seed))
         seeds = self._seed_list(seed)
-        merged = [{**self._defaults, **o} for o in self._options_list(options)]
-        modes = {o.get("action_mode", "gains") for o in merged}
-        if len(modes) > 1:
-            raise ValueError(f"options: every sub-env needs the same action_mode, got {sorted(modes)}")
-        for i, s in enumerate(seeds):
-            if s is not None:
-                self._rngs[i] = np.random.default_rng(s)
-            elif self._rngs[i] is not None:
-                seeds[i] = int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
-        indices = list(range(self.num_envs))
-        request = self._reset_request(indices, merged, seeds)
-        reply = self._session.call("reset", request)
-        self._set_spaces(modes.pop())
-        self._store_reset(indices, reply.episodes)
-        self._needs_reset[:] = False
+        option_list = self._options_list(options)
+        ticket = self._send_reset(env_ids, [option_list[i] for i in env_ids],
+                                  [seeds[i] for i in env_ids])
+        obs, _, _, _, infos = self._wait(ticket)
         self._reset_done = True
-        obs = self._stack_observations(reply.episodes)
-        infos = results.batch_infos(reply.episodes)
-        infos["autoreset"] = np.zeros(self.num_envs, dtype=bool)
-        return obs, infos
+        if mask is None:
+            return obs, infos
+        return self._obs.copy(), batch.scatter_infos(infos, env_ids, self.num_envs)
 
     def step(self, actions):
-        self._require_open()
-        if not self._reset_done:
-            raise RuntimeError("VectorAirframeEnv.step() called before reset()")
-        actions = np.asarray(actions, dtype=np.float64)
-        expected = self.action_space.shape
-        if actions.shape != expected:
-            if actions.size != np.prod(expected):
-                raise ValueError(f"actions: expected shape {expected}, got {actions.shape}")
-            actions = actions.reshape(expected)
-        to_reset = np.flatnonzero(self._needs_reset).tolist()
-        to_step = np.flatnonzero(~self._needs_reset).tolist()
+        self.step_async(actions)
+        return self.step_wait()
 
-        # Both requests go out before either answer is read (one round trip).
-        sent = []
-        if to_reset:
-            seeds = [int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
-                     if self._rngs[i] is not None else None for i in to_reset]
-            # The batch keeps one action mode even if reset() changed it.
-            autoreset_options = {**self._defaults, "action_mode": self.action_mode}
-            request = self._reset_request(to_reset, [autoreset_options] * len(to_reset), seeds)
-            sent.append(("reset", to_reset, self._session.send("reset", request)))
-        if to_step:
-            rows, ids = actions.tolist(), self._ids
-            request = env_pb2.SessionRequest()
-            add = request.step.steps.add  # built in place: no per-item objects or copy
-            for i in to_step:
-                add(episode_id=ids[i], action=rows[i])
-            sent.append(("step", to_step, self._session.send_request(request)))
-        replies = [self._session.receive() for _ in sent]
+    def step_async(self, actions):
+        """Sends the step of every sub-env; ``step_wait()`` returns its results."""
+        self._require_idle()
+        self._require_reset()
+        self._step_ticket = self._send_step(np.arange(self.num_envs), self._user_actions(actions))
 
-        first_error = next((self._name_sub_env(r, indices) for (_, indices, _), r
-                            in zip(sent, replies) if isinstance(r, EnvError)), None)
-        ordered = [None] * self.num_envs
-        for (kind, indices, _), reply in zip(sent, replies):
-            if isinstance(reply, EnvError):
-                continue
-            items = reply.episodes if kind == "reset" else reply.results
-            if kind == "reset":
-                # Kept marked for reset if the step failed: the next step()
-                # resets them again and returns the observation the user missed.
-                self._store_reset(indices, items)
-            if first_error is None:
-                for i, item in zip(indices, items):
-                    ordered[i] = item
-        if first_error is not None:
-            raise first_error
+    def step_wait(self):
+        """The results of the last ``step_async()``, as ``step()`` returns them."""
+        if self._step_ticket is None:
+            raise RuntimeError("VectorAirframeEnv.step_wait() without step_async()")
+        ticket, self._step_ticket = self._step_ticket, None
+        return self._wait(ticket)
 
-        obs = self._stack_observations(ordered)
-        rewards, terminated, truncated = results.batch_outcomes(ordered)
-        autoreset = np.zeros(self.num_envs, dtype=bool)
-        autoreset[to_reset] = True
-        # A reset's result carries reward 0 and no end flags already.
-        rewards[autoreset] = 0.0
-        terminated[autoreset] = False
-        truncated[autoreset] = False
-        self._needs_reset = terminated | truncated
-        infos = results.batch_infos(ordered)
-        infos["seed"] = self._seeds.copy()
-        infos["autoreset"] = autoreset
+    # -- EnvPool's asynchronous API --------------------------------------------------------
+
+    def async_reset(self, seed=None, options=None):
+        """Sends the reset of every sub-env, in batches of ``batch_size``
+        (``recv()`` returns them one batch at a time)."""
+        self._require_idle()
+        seeds, option_list = self._seed_list(seed), self._options_list(options)
+        for start in range(0, self.num_envs, self.batch_size):
+            env_ids = np.arange(start, min(start + self.batch_size, self.num_envs))
+            self._pending.append(self._send_reset(
+                env_ids, [option_list[i] for i in env_ids], [seeds[i] for i in env_ids]))
+        self._reset_done = True
+
+    def send(self, actions, env_ids=None):
+        """Sends the steps of sub-envs ``env_ids`` (default: all) with ``actions``
+        (one row each); a sub-env may have one batch in flight at a time."""
+        if self._step_ticket is not None:
+            raise RuntimeError("VectorAirframeEnv.send() while a step_async() is pending")
+        self._require_reset()
+        env_ids = np.arange(self.num_envs) if env_ids is None else _check_env_ids(
+            env_ids, self.num_envs)
+        busy = np.flatnonzero(self._in_flight[env_ids])
+        if busy.size:
+            raise ValueError(f"env_ids[{busy[0]}]: sub-env {env_ids[busy[0]]} has a batch in "
+                             "flight; recv() it first")
+        self._pending.append(self._send_step(env_ids, self._user_actions(actions, len(env_ids))))
+
+    def recv(self):
+        """The oldest batch sent: (obs, rewards, terminations, truncations, infos)
+        for its sub-envs, ``infos["env_id"]`` their indices."""
+        if not self._pending:
+            raise RuntimeError("VectorAirframeEnv.recv() with nothing sent "
+                               "(async_reset() or send() first)")
+        ticket = self._pending.popleft()
+        obs, rewards, terminated, truncated, infos = self._wait(ticket)
+        infos["env_id"] = ticket.env_ids.copy()
+        infos["_env_id"] = np.ones(len(ticket.env_ids), dtype=bool)
         return obs, rewards, terminated, truncated, infos
 
-    def close(self):
-        """Ends the stream (the server frees its episodes); safe to call twice."""
-        if self._closed:
-            return
-        self._closed = True
+    def close_extras(self, **kwargs):
+        """Ends the stream (the server frees its episodes)."""
         try:
             self._session.close()
         finally:
             self._channel.close()
-
-    @property
-    def unwrapped(self):
-        return self
 
     @property
     def episode_ids(self):
@@ -187,9 +211,124 @@ class VectorAirframeEnv:
 
     def __repr__(self):
         return (f"VectorAirframeEnv(target={self.target!r}, num_envs={self.num_envs}, "
-                f"defaults={self._defaults!r})")
+                f"autoreset_mode={self.autoreset_mode.value}, defaults={self._defaults!r})")
+
+    # -- Sending and receiving --------------------------------------------------------------
+
+    def _send_reset(self, env_ids, option_list, seeds):
+        for k, i in enumerate(env_ids):
+            mode = option_list[k].get("action_mode", self.action_mode)
+            if mode != self.action_mode:
+                raise ValueError(f"options: action_mode is fixed at construction "
+                                 f"({self.action_mode!r}), got {mode!r}")
+            if seeds[k] is not None:
+                self._rngs[i] = np.random.default_rng(seeds[k])
+            elif self._rngs[i] is not None:
+                seeds[k] = int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
+        merged = [{**self._defaults, **o} for o in option_list]
+        request = batch.reset_request([self._ids[i] for i in env_ids], merged, seeds)
+        positions = np.arange(len(env_ids))
+        return self._send(env_ids, [("reset", positions, request)], positions)
+
+    def _send_step(self, env_ids, physical):
+        """Steps env_ids (rows of ``physical``), resetting those NEXT_STEP marked."""
+        due = self._needs_reset[env_ids]
+        to_reset, to_step = np.flatnonzero(due), np.flatnonzero(~due)
+        parts = []
+        if to_reset.size:
+            parts.append(("reset", to_reset, self._autoreset_request(env_ids[to_reset])))
+        if to_step.size:
+            parts.append(("step", to_step, batch.step_request(
+                [self._ids[i] for i in env_ids[to_step]], physical[to_step])))
+        return self._send(env_ids, parts, to_reset)
+
+    def _autoreset_request(self, env_ids):
+        seeds = [int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
+                 if self._rngs[i] is not None else None for i in env_ids]
+        return batch.reset_request([self._ids[i] for i in env_ids],
+                                   [self._defaults] * len(env_ids), seeds)
+
+    def _send(self, env_ids, parts, reset_positions):
+        # Every part goes out before any answer is read (one round trip).
+        sent = [(kind, positions, self._session.send_request(request))
+                for kind, positions, request in parts]
+        self._in_flight[env_ids] = True
+        return _Ticket(env_ids, sent, reset_positions)
+
+    def _wait(self, ticket):
+        env_ids = ticket.env_ids
+        replies = [self._session.receive() for _ in ticket.sent]
+        self._in_flight[env_ids] = False
+        error = None
+        items = [None] * len(env_ids)
+        for (kind, positions, _), reply in zip(ticket.sent, replies):
+            if isinstance(reply, EnvError):
+                error = error or batch.name_sub_env(reply, env_ids[positions])
+                continue
+            if kind == "reset":
+                # Stored even if another part failed: the episodes were reset.
+                self._store_reset(env_ids[positions], reply.episodes)
+                self._needs_reset[env_ids[positions]] = False
+            for position, item in zip(positions, batch.items(kind, reply)):
+                items[position] = item
+        if error is not None:
+            raise error
+
+        previous = self._obs[env_ids]
+        previous[ticket.reset_positions] = self._observations.centre
+        raw, rewards, terminated, truncated, infos = batch.unpack(
+            items, self.single_observation_space.shape[0])
+        obs, clipped = self._observations.finite(raw, previous)
+        infos["seed"] = self._seeds[env_ids]
+        infos["observation_clipped"] = clipped
+        autoreset = np.zeros(len(env_ids), dtype=bool)
+        autoreset[ticket.reset_positions] = True
+        infos["autoreset"] = autoreset
+        ended = terminated | truncated
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
+            obs, infos = self._reset_same_step(env_ids, ended, obs, infos)
+        elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._needs_reset[env_ids] = ended
+        self._obs[env_ids] = obs
+        return obs.copy(), rewards, terminated, truncated, batch.with_masks(infos)
+
+    def _reset_same_step(self, env_ids, ended, obs, infos):
+        """SAME_STEP: resets the ended sub-envs now; their results replace the ended ones'."""
+        positions = np.flatnonzero(ended)
+        final_obs = np.zeros_like(obs)
+        final_obs[positions] = obs[positions]
+        final_info = batch.with_masks(batch.scatter_infos(
+            batch.take_infos(infos, positions), positions, len(env_ids)))
+        self._session.send_request(self._autoreset_request(env_ids[positions]))
+        reply = self._session.receive()
+        if isinstance(reply, EnvError):
+            raise batch.name_sub_env(reply, env_ids[positions])
+        self._store_reset(env_ids[positions], reply.episodes)
+        raw, _, _, _, reset_infos = batch.unpack(list(reply.episodes),
+                                                 self.single_observation_space.shape[0])
+        reset_obs, clipped = self._observations.finite(raw, None)
+        reset_infos["seed"] = self._seeds[env_ids[positions]]
+        reset_infos["observation_clipped"] = clipped
+        obs = obs.copy()
+        obs[positions] = reset_obs
+        batch.put_infos(infos, reset_infos, positions)
+        infos["final_obs"] = final_obs
+        infos["final_info"] = final_info
+        infos["_final_obs"] = ended.copy()
+        infos["_final_info"] = ended.copy()
+        return obs, infos
 
     # -- Internals -------------------------------------------------------------------
+
+    def _user_actions(self, actions, rows=None):
+        rows = self.num_envs if rows is None else rows
+        actions = np.asarray(actions, dtype=np.float64)
+        expected = (rows,) + self.single_action_space.shape
+        if actions.shape != expected:
+            if actions.size != np.prod(expected):
+                raise ValueError(f"actions: expected shape {expected}, got {actions.shape}")
+            actions = actions.reshape(expected)
+        return self._actions.to_server(actions)
 
     def _seed_list(self, seed):
         if seed is None:
@@ -202,16 +341,6 @@ class VectorAirframeEnv:
             raise ValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
         return [opts.check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
 
-    @staticmethod
-    def _name_sub_env(error, indices):
-        """The server counts items within the request; when only some sub-envs were
-        in it, say which sub-env item k was."""
-        match = re.match(r"(steps|episodes)\[(\d+)\]", error.message)
-        if indices == list(range(len(indices))) or not match or int(match.group(2)) >= len(indices):
-            return error
-        return error_from_status(error.code, f"{error.message} ({match.group(0)} is sub-env "
-                                             f"{indices[int(match.group(2))]})")
-
     def _options_list(self, options):
         if options is None or hasattr(options, "items"):
             return [opts.check_options(options)] * self.num_envs
@@ -220,34 +349,43 @@ class VectorAirframeEnv:
             raise ValueError(f"options: expected a dict or {self.num_envs} dicts, got {len(options)}")
         return [opts.check_options(o, f"options[{i}]") for i, o in enumerate(options)]
 
-    def _reset_request(self, indices, options, seeds):
-        """Reset items for sub-envs ``indices``, with options[k] and seeds[k] for the k-th."""
-        return env_pb2.ResetRequest(episodes=[
-            env_pb2.ResetRequest.Item(episode_id=self._ids[i],
-                                      options=opts.to_proto(o, s))
-            for i, o, s in zip(indices, options, seeds)])
-
-    def _store_reset(self, indices, episodes):
-        for i, episode in zip(indices, episodes):
+    def _store_reset(self, env_ids, episodes):
+        for i, episode in zip(env_ids, episodes):
             self._ids[i] = episode.episode_id
             self._seeds[i] = episode.seed
 
-    def _stack_observations(self, items):
-        return results.batch_observations(items, self.single_observation_space.shape[0])
-
-    def _set_spaces(self, action_mode):
-        self.action_mode = action_mode
-        self.single_observation_space = self.server_spec.observation_space(action_mode)
-        self.single_action_space = self.server_spec.action_space(action_mode)
-        n = self.num_envs
-        self.observation_space = _batched(self.single_observation_space, n)
-        self.action_space = _batched(self.single_action_space, n)
-
-    def _require_open(self):
-        if self._closed:
+    def _require_reset(self):
+        if self.closed:
             raise RuntimeError("VectorAirframeEnv is closed")
+        if not self._reset_done:
+            raise RuntimeError("VectorAirframeEnv: reset() (or async_reset()) before stepping")
+
+    def _require_idle(self):
+        if self.closed:
+            raise RuntimeError("VectorAirframeEnv is closed")
+        if self._step_ticket is not None or self._pending:
+            raise RuntimeError("VectorAirframeEnv: a step_async()/send() is pending; "
+                               "step_wait()/recv() it first")
 
 
-def _batched(space, n):
-    return Box(np.tile(space.low, (n, 1)), np.tile(space.high, (n, 1)),
-               dtype=space.dtype, names=space.names, units=space.units)
+_Ticket = collections.namedtuple("_Ticket", ("env_ids", "sent", "reset_positions"))
+
+
+def _check_mask(mask, n):
+    if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
+        raise ValueError(f"options['reset_mask']: expected a bool numpy array of shape ({n},), "
+                         f"got {mask!r}")
+    if not mask.any():
+        raise ValueError("options['reset_mask']: no sub-env selected")
+    return mask
+
+
+def _check_env_ids(env_ids, n):
+    env_ids = np.asarray(env_ids)
+    if env_ids.ndim != 1 or not np.issubdtype(env_ids.dtype, np.integer) or env_ids.size == 0:
+        raise ValueError(f"env_ids: expected a non-empty 1-D array of sub-env indices, got {env_ids!r}")
+    if env_ids.min() < 0 or env_ids.max() >= n:
+        raise ValueError(f"env_ids: indices must be in [0, {n}), got {env_ids.tolist()}")
+    if np.unique(env_ids).size != env_ids.size:
+        raise ValueError(f"env_ids: each sub-env at most once, got {env_ids.tolist()}")
+    return env_ids.astype(np.int64)

@@ -1,0 +1,64 @@
+"""The observation space an env shows its user, and the rule that keeps every
+observation finite and inside it.
+
+The server's observation bounds (GetSpec) are used where finite. Where the
+server publishes an infinite bound, the client uses ENVELOPE below: bounds far
+past anything a flying (not diverged) episode reaches, so that learners that
+read the bounds (and Gymnasium's checker) see a finite box.
+
+The rule, applied to every observation a reset or step returns:
+  1. a non-finite component (a diverged state: NaN or inf) takes that
+     component's value in the previous observation of the episode (at reset,
+     where there is none, the box's centre);
+  2. the result is clipped into the box.
+So a diverged episode's last observation is its last finite one, clipped. The
+raw state, non-finite values included, is in ``info`` (keys alpha, q, mach, h,
+az, az_ref, ...), and ``info["observation_clipped"]`` says whether the rule
+changed the observation.
+"""
+import math
+
+import gymnasium
+import numpy as np
+
+# name -> (low, high) in the server's units (rad, rad/s, -, m, m/s^2).
+ENVELOPE = {
+    "alpha": (-math.pi, math.pi),
+    "q": (-100.0, 100.0),
+    "mach": (0.0, 10.0),
+    "h": (0.0, 50000.0),
+    "az": (-5000.0, 5000.0),
+    "az_ref": (-5000.0, 5000.0),
+}
+
+
+class ObservationMap:
+    """``space``: the finite observation Box; ``finite(raw, previous)``: the rule
+    above for one observation (shape (d,)) or a batch (shape (n, d))."""
+
+    def __init__(self, server_space, names):
+        low = server_space.low.astype(np.float64).copy()
+        high = server_space.high.astype(np.float64).copy()
+        for i, name in enumerate(names):
+            if not math.isfinite(low[i]) or not math.isfinite(high[i]):
+                if name not in ENVELOPE:
+                    raise ValueError(f"observation dimension {name!r}: the server gives no finite "
+                                     "bound and the client has no envelope for it")
+                env_low, env_high = ENVELOPE[name]
+                low[i] = low[i] if math.isfinite(low[i]) else env_low
+                high[i] = high[i] if math.isfinite(high[i]) else env_high
+        self.names = tuple(names)
+        self.space = gymnasium.spaces.Box(low, high, dtype=np.float64)
+        self.centre = (low + high) / 2.0
+
+    def finite(self, raw, previous=None):
+        """(observation inside the space, whether the rule changed ``raw``)."""
+        raw = np.asarray(raw, dtype=np.float64)
+        fallback = self.centre if previous is None else previous
+        bad = ~np.isfinite(raw)
+        out = np.where(bad, fallback, raw) if bad.any() else raw.copy()
+        clipped = np.clip(out, self.space.low, self.space.high)
+        changed = bad | (clipped != out)
+        if raw.ndim == 1:
+            return clipped, bool(changed.any())
+        return clipped, changed.any(axis=1)
