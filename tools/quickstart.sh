@@ -21,7 +21,7 @@ for _ in $(seq 100); do
 done
 [[ -n "$target" ]] || { echo "env server did not start:"; cat "$log"; exit 1; }
 echo "env server at $target"
-PYTHONPATH=client/python /usr/bin/python3 -m aeropilot.fly --target "$target" \
+.venv/bin/python -m aeropilot.fly --target "$target" \
   --episodes "${EPISODES:-5}" --gains 1.2,0.01,5,-0.25 --seed "${SEED:-1}"
 
 episodes=${TRAIN_EPISODES:-60}

@@ -144,3 +144,57 @@ def test_python_policy_flies_like_the_cpp_policy(target, tmp_path):
             assert total == pytest.approx(episode["return"], rel=1e-4)
             # The state-dependent gains really vary (not a constant in disguise).
             assert not np.allclose(policy.act(obs), episode["mean_gains"], rtol=1e-6)
+
+
+def versioned(format_version=None, decision_interval=None):
+    """policy_bytes of near_nominal_policy with metadata.format_version and
+    policy.decision_interval set (None: left out)."""
+    layers, weights, biases = near_nominal_policy()
+    metadata, tensors = checkpoint.parse(policy_bytes(layers, weights, biases))
+    if format_version is not None:
+        metadata["format_version"] = format_version
+    if decision_interval is not None:
+        metadata["policy"]["decision_interval"] = decision_interval
+    return checkpoint.serialize(metadata, tensors)
+
+
+def test_decision_interval_of_format_versions_1_and_2(tmp_path):
+    assert aeropilot.Policy.from_bytes(versioned()).decision_interval == 1  # no version: 1
+    assert aeropilot.Policy.from_bytes(versioned(1)).decision_interval == 1
+    path = tmp_path / "v2.apck"
+    path.write_bytes(versioned(2, 10))
+    policy = aeropilot.Policy.load(path)
+    assert policy.decision_interval == 10 and "decision_interval=10" in repr(policy)
+    with pytest.raises(aeropilot.CheckpointError, match="policy.decision_interval"):
+        aeropilot.Policy.from_bytes(versioned(2))  # version 2 requires it
+    for bad in (0, -3, 2.5, True, "10"):
+        with pytest.raises(aeropilot.CheckpointError, match="policy.decision_interval"):
+            aeropilot.Policy.from_bytes(versioned(2, bad))
+    with pytest.raises(aeropilot.CheckpointError,
+                       match=r"metadata.format_version: 3 is not supported \(this reader knows 1..2\)"):
+        aeropilot.Policy.from_bytes(versioned(3, 10))
+
+
+def test_fly_policy_holds_each_action_for_the_decision_interval(target):
+    """The actor is asked at steps 0, k, 2k, ... only: count its calls, and check
+    the flown return against holding by hand."""
+    policy = aeropilot.Policy.from_bytes(versioned(2, 10))
+    calls = []
+    original = policy.act
+    policy.act = lambda obs: calls.append(obs) or original(obs)
+    with aeropilot.AirframeEnv(target) as env:
+        total, steps, _, _, terminated = aeropilot.fly_policy(env, policy, seed=3)
+        assert (steps, terminated) == (200, False) and len(calls) == 20
+        obs, _ = env.reset(seed=3)
+        by_hand = 0.0
+        for k in range(200):
+            if k % 10 == 0:
+                action = original(obs)
+            obs, reward, *_ = env.step(action)
+            by_hand += reward
+        assert total == by_hand
+        calls.clear()
+        every_step, *_ = aeropilot.fly_policy(env, policy, seed=3, decision_interval=1)
+        assert len(calls) == 200 and every_step != total
+    with aeropilot.AirframeEnv(target, normalize_actions=True) as env:
+        assert aeropilot.fly_policy(env, policy, seed=3)[0] == pytest.approx(total, rel=1e-6)

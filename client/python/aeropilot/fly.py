@@ -1,6 +1,11 @@
-"""Flies a few episodes with constant autopilot gains and prints their returns.
+"""Flies a few episodes with constant autopilot gains, or a trained actor, and prints their returns.
 
     python -m aeropilot.fly --target 127.0.0.1:50051 --episodes 3 --gains 1.2,0.01,5,-0.25
+    python -m aeropilot.fly --target 127.0.0.1:50051 --policy runs/x/best_actor.apck
+
+A policy is asked for an action every ``decision_interval`` control steps (the
+checkpoint's, as trained; ``--decision-interval`` overrides it) and the action
+is held in between.
 
 Initial conditions not given on the command line are drawn from the envelope
 with the episode seeds (--seed, then seed + 1, ...), so a run is repeatable.
@@ -13,6 +18,8 @@ import numpy as np
 from aeropilot.channel import ClientSecurity
 from aeropilot.env import AirframeEnv
 from aeropilot.errors import EnvError
+from aeropilot.checkpoint import CheckpointError
+from aeropilot.policy import Policy
 
 
 def _gains(text):
@@ -31,6 +38,9 @@ def parse_args(argv):
     p.add_argument("--episodes", type=int, default=3, help="number of episodes")
     p.add_argument("--gains", type=_gains, default=[1.2, 0.01, 5.0, -0.25],
                    help="K_DC,K_A,K_I,K_g held constant (default 1.2,0.01,5,-0.25)")
+    p.add_argument("--policy", help="a policy checkpoint (.apck) to fly instead of --gains")
+    p.add_argument("--decision-interval", type=int,
+                   help="control steps each policy action is held (default: the checkpoint's)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     p.add_argument("--alpha0-deg", type=float, help="initial angle of attack (else drawn)")
     p.add_argument("--mach0", type=float, help="initial Mach (else drawn)")
@@ -49,6 +59,8 @@ def parse_args(argv):
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error("--episodes must be at least 1")
+    if args.decision_interval is not None and args.decision_interval < 1:
+        p.error("--decision-interval must be at least 1")
     return args
 
 
@@ -58,6 +70,28 @@ def fly_episode(env, gains, seed):
     total, steps, terminated, truncated, info = 0.0, 0, False, False, start
     while not (terminated or truncated):
         _, reward, terminated, truncated, info = env.step(gains)
+        total += reward
+        steps += 1
+    return total, steps, start, info, terminated
+
+
+def fly_policy(env, policy, seed=None, options=None, decision_interval=None):
+    """Runs one episode of ``env`` (an AirframeEnv in the policy's action mode)
+    with ``policy``, asked at the first step and then every
+    ``decision_interval`` steps (default: ``policy.decision_interval``), its
+    action held in between. Returns (return, steps, start info, last info, terminated)."""
+    interval = policy.decision_interval if decision_interval is None else int(decision_interval)
+    if interval < 1:
+        raise ValueError(f"decision_interval: expected an integer >= 1, got {decision_interval!r}")
+    if env.action_mode != policy.action_mode:
+        raise ValueError(f"policy: trained in {policy.action_mode!r} mode, the env is in "
+                         f"{env.action_mode!r} mode")
+    obs, start = env.reset(seed=seed, options=options)
+    total, steps, terminated, truncated, info = 0.0, 0, False, False, start
+    while not (terminated or truncated):
+        if steps % interval == 0:
+            action = env.to_action(policy.act(obs))
+        obs, reward, terminated, truncated, info = env.step(action)
         total += reward
         steps += 1
     return total, steps, start, info, terminated
@@ -75,11 +109,23 @@ def main(argv=None):
                               auth_token=args.auth_token, auth_token_file=args.auth_token_file)
     returns = []
     try:
-        with AirframeEnv(args.target, security=security, **defaults) as env:
-            print(f"gains K_DC,K_A,K_I,K_g = {','.join(f'{g:g}' for g in gains)}; "
-                  f"server {env.server_spec.server_version or '?'} at {args.target}")
+        policy = Policy.load(args.policy) if args.policy else None
+    except (OSError, CheckpointError) as error:
+        print(f"aeropilot.fly: --policy: {error}", file=sys.stderr)
+        return 2
+    try:
+        mode = policy.action_mode if policy else "gains"
+        with AirframeEnv(args.target, security=security, action_mode=mode, **defaults) as env:
+            what = (f"policy {args.policy} ({policy.action_mode} mode, decision interval "
+                    f"{args.decision_interval or policy.decision_interval})" if policy else
+                    f"gains K_DC,K_A,K_I,K_g = {','.join(f'{g:g}' for g in gains)}")
+            print(f"{what}; server {env.server_spec.server_version or '?'} at {args.target}")
             for k in range(args.episodes):
-                total, steps, start, last, terminated = fly_episode(env, gains, args.seed + k)
+                if policy:
+                    total, steps, start, last, terminated = fly_policy(
+                        env, policy, args.seed + k, decision_interval=args.decision_interval)
+                else:
+                    total, steps, start, last, terminated = fly_episode(env, gains, args.seed + k)
                 end = "terminated (diverged)" if terminated else "truncated"
                 print(f"episode {k}: seed {start['seed']}  alpha0 {np.degrees(start['alpha']):+7.2f} deg"
                       f"  Mach {start['mach']:.3f}  h {start['h']:8.1f} m  ->  return {total:12.6f}"

@@ -12,6 +12,9 @@ from aeropilot import checkpoint
 from aeropilot.checkpoint import CheckpointError
 
 _KINDS = ("aeropilot.policy", "aeropilot.trainer_state")
+# metadata.format_version (docs/checkpoint-format.md): 1 (or absent) has no
+# decision interval and means 1; 2 records policy.decision_interval.
+_FORMAT_VERSIONS = (1, 2)
 
 
 class Policy:
@@ -21,16 +24,20 @@ class Policy:
     ``Policy.load(path)`` or ``Policy.from_bytes(data)``; ``policy(obs)`` or
     ``policy.act(obs)`` for one observation (shape (obs_dim,)) or a batch
     (shape (n, obs_dim)). Attributes: action_mode ("gains"/"fin"),
-    observation_size, action_size, layers, action_names, info (provenance).
+    observation_size, action_size, layers, action_names, info (provenance),
+    decision_interval (control steps each action is held before the actor is
+    asked again, as trained; 1 for checkpoints of format version 1).
     """
 
-    def __init__(self, weights, biases, offset, scale, action_map, action_mode, info=None):
+    def __init__(self, weights, biases, offset, scale, action_map, action_mode, info=None,
+                 decision_interval=1):
         self.weights = [np.asarray(w, dtype=np.float32) for w in weights]
         self.biases = [np.asarray(b, dtype=np.float32) for b in biases]
         self.offset = np.asarray(offset, dtype=np.float64)
         self.scale = np.asarray(scale, dtype=np.float64)
         self.action_mode = action_mode
         self.info = dict(info or {})
+        self.decision_interval = decision_interval
         self._low = np.array([d["low"] for d in action_map], dtype=np.float64)
         self._high = np.array([d["high"] for d in action_map], dtype=np.float64)
         self._log = np.array([d.get("scale", "linear") == "log" for d in action_map])
@@ -55,6 +62,7 @@ class Policy:
         p = metadata.get("policy")
         if not isinstance(p, dict):
             raise CheckpointError(f"{where}: no 'policy' metadata")
+        decision_interval = _decision_interval(metadata, p, where)
         try:
             if p.get("hidden_activation", "relu") != "relu" or \
                     p.get("output_activation", "tanh") != "tanh":
@@ -66,7 +74,7 @@ class Policy:
                 biases.append(_tensor(tensors, f"actor/b{l}", (layers[l + 1],), where))
             norm = p["normalisation"]
             return cls(weights, biases, norm["offset"], norm["scale"], p["action_map"],
-                       p["action_mode"], p.get("info"))
+                       p["action_mode"], p.get("info"), decision_interval)
         except (KeyError, TypeError) as error:
             raise CheckpointError(f"{where}: bad policy metadata: {error!r}") from None
         except ValueError as error:
@@ -75,6 +83,10 @@ class Policy:
             raise CheckpointError(f"{where}: {error}") from None
 
     def _check(self):
+        if isinstance(self.decision_interval, bool) or not isinstance(self.decision_interval, int) \
+                or self.decision_interval < 1:
+            raise ValueError(f"policy.decision_interval: expected an integer >= 1, "
+                             f"got {self.decision_interval!r}")
         if self.action_mode not in ("gains", "fin"):
             raise ValueError(f"policy.action_mode: {self.action_mode!r} is not gains|fin")
         if not self.weights:
@@ -142,7 +154,22 @@ class Policy:
     __call__ = act
 
     def __repr__(self):
-        return f"Policy(layers={self.layers}, action_mode={self.action_mode!r})"
+        return (f"Policy(layers={self.layers}, action_mode={self.action_mode!r}, "
+                f"decision_interval={self.decision_interval})")
+
+
+def _decision_interval(metadata, policy, where):
+    version = metadata.get("format_version", 1)
+    if version not in _FORMAT_VERSIONS or isinstance(version, bool):
+        raise CheckpointError(f"{where}: metadata.format_version: {version!r} is not supported "
+                              f"(this reader knows {_FORMAT_VERSIONS[0]}..{_FORMAT_VERSIONS[-1]})")
+    if version == 1:
+        return 1
+    interval = policy.get("decision_interval")
+    if isinstance(interval, bool) or not isinstance(interval, int) or interval < 1:
+        raise CheckpointError(f"{where}: policy.decision_interval: expected an integer >= 1 "
+                              f"(format version 2), got {interval!r}")
+    return interval
 
 
 def _tensor(tensors, name, shape, where):
