@@ -1,7 +1,11 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Python client benchmark: AirframeEnv.step latency and VectorAirframeEnv throughput.
 
-    /usr/bin/python3 bench/python_step_bench.py [--target HOST:PORT] [--steps 20000]
+    .venv/bin/python bench/python_step_bench.py [--target HOST:PORT] [--steps 20000]
+
+Run by any interpreter that has the aeropilot package installed (the project's
+venv; bench/python_grpc_compare.py runs it under PyPI's and Debian's grpcio).
+--only latency prints the single-env table alone, --json its figures as JSON.
 
 Without --target it starts build/bin/aeropilot-env-server (or $AEROPILOT_BIN_DIR's) on a
 free loopback port and stops it at the end. Prints Markdown tables:
@@ -24,12 +28,11 @@ import time
 
 import numpy as np
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "client" / "python"))
+import aeropilot
+from aeropilot.channel import env_stub, open_channel
+from aeropilot.v1 import env_pb2
 
-import aeropilot  # noqa: E402
-from aeropilot.channel import env_stub, open_channel  # noqa: E402
-from aeropilot.v1 import env_pb2  # noqa: E402
+REPO = pathlib.Path(__file__).resolve().parents[1]
 
 GAINS = np.array([1.2, 0.01, 5.0, -0.25])
 START = {"alpha0_deg": 0.0, "mach0": 3.0, "h0_m": 10000.0}
@@ -194,6 +197,8 @@ def main():
                    help="at least this many env-steps per vector measurement")
     p.add_argument("--vector-seconds", type=float, default=2.0)
     p.add_argument("--asyncio", action="store_true", help="also time grpc.aio unary and stream")
+    p.add_argument("--only", choices=["latency"], help="only the single-env latency table")
+    p.add_argument("--json", action="store_true", help="print the latency figures as JSON")
     args = p.parse_args()
 
     proc = None
@@ -201,6 +206,17 @@ def main():
     if target is None:
         proc, target = start_server(args.bin_dir)
     try:
+        if args.json:
+            import json
+
+            import google.protobuf
+            import grpc
+            figures = {"grpcio": grpc.__version__, "python": sys.version.split()[0],
+                       "protobuf": google.protobuf.__version__,
+                       "stub": stub_step_latency(target, args.steps, args.warmup),
+                       "env": env_step_latency(target, "unary", args.steps, args.warmup)}
+            print(json.dumps(figures))
+            return
         print(f"# Python client benchmark against {target}  "
               f"(python {sys.version.split()[0]}, grpcio {__import__('grpc').__version__}, "
               f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f} at start)\n")
@@ -220,6 +236,8 @@ def main():
             for name, stats in asyncio_step_latency(target, args.steps, args.warmup).items():
                 print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} | "
                       f"{stats[3]:.1f} |", flush=True)
+        if args.only == "latency":
+            return
         print("\n| VectorAirframeEnv num_envs | env-steps/s | ms per step() |")
         print("|---|---|---|")
         for n in (int(x) for x in args.num_envs.split(",")):

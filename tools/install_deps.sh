@@ -12,7 +12,7 @@ PACKAGES=(
   libeigen3-dev libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-protobuf python3-numpy python3-matplotlib python3-pytest
-  python3-yaml python3-venv
+  python3-yaml python3-venv python3-setuptools
 )
 # Extra packages for the full test run (sanitizers, fuzzing, deployment test).
 if [[ "${1:-}" == "--test" ]]; then
@@ -37,26 +37,29 @@ fi
 # The project's Python: a venv at .venv (CMake's AEROPILOT_PYTHON) made from
 # Debian's /usr/bin/python3, which python3-venv above guarantees on any Debian 12
 # machine (a pyenv python3 first on PATH is a property of one image, not of
-# Debian), filled from PyPI: the client with its test and plot extras, plus its
-# build requirements so that the CMake build can reinstall it without build
-# isolation whenever client/python or proto/ changes. Kept when its stamp
-# matches client/python/pyproject.toml and setup.py.
+# Debian). It sees Debian's site packages for one reason: python3-grpcio 1.51
+# steps faster than PyPI's current grpcio (bench/python_grpc_compare.py,
+# docs/benchmarks.md "Python client"); everything else the package and its
+# test, plot and docs extras need comes from PyPI. The package is built
+# without build isolation: its stubs then come from the system protoc and
+# grpc_python_plugin (setup.py), and no grpcio-tools (which would pull PyPI's
+# grpcio over Debian's) enters the venv. The CMake build reinstalls the
+# package the same way whenever client/python or proto/ changes. Made anew
+# when its stamp differs from this script, pyproject.toml and setup.py.
 python_venv() {
   local venv=.venv stamp=.venv/aeropilot-deps.sha256 want
-  want=$(cat client/python/pyproject.toml client/python/setup.py | sha256sum | cut -d' ' -f1)
+  want=$(cat tools/install_deps.sh client/python/pyproject.toml client/python/setup.py |
+         sha256sum | cut -d' ' -f1)
   if [[ -x $venv/bin/python && -f $stamp && $(cat "$stamp") == "$want" ]]; then
     echo "install_deps: $venv up to date"
     return
   fi
   local start=$SECONDS
-  [[ -x $venv/bin/python ]] || /usr/bin/python3 -m venv "$venv"
-  local build_requires
-  build_requires=$("$venv/bin/python" -c 'import sys, tomllib
-print(" ".join(tomllib.load(open(sys.argv[1], "rb"))["build-system"]["requires"]))' \
-    client/python/pyproject.toml)
-  # shellcheck disable=SC2086  # one word per requirement
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip $build_requires wheel
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check "./client/python[test,plots,docs]"
+  rm -rf "$venv"
+  /usr/bin/python3 -m venv --system-site-packages "$venv"
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation \
+    "./client/python[test,plots,docs]"
   echo "$want" >"$stamp"
   echo "install_deps: $venv ready in $((SECONDS - start)) s ($("$venv/bin/python" -c \
     'import grpc, google.protobuf as p, gymnasium as g; print(f"grpcio {grpc.__version__}, protobuf {p.__version__}, gymnasium {g.__version__}")'))"

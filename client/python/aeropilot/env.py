@@ -231,7 +231,7 @@ class AirframeEnv(gymnasium.Env):
 
     def _outcome(self, result):
         """(finite observation, info) of a reset's or step's result."""
-        obs, clipped = self._observations.finite(results.observation(result), self._last_obs)
+        obs, clipped = self._observations.finite_one(result.observation[:], self._last_obs)
         self._last_obs = obs
         info = results.info(result)
         info["seed"] = self._episode_seed

@@ -50,6 +50,15 @@ class ObservationMap:
         self.names = tuple(names)
         self.space = gymnasium.spaces.Box(low, high, dtype=np.float64)
         self.centre = (low + high) / 2.0
+        self._bounds = list(zip(low.tolist(), high.tolist()))
+
+    def finite_one(self, values, previous=None):
+        """finite() of one observation given as a list of floats (the hot path
+        of AirframeEnv.step: plain comparisons first, numpy only if needed)."""
+        for v, (lo, hi) in zip(values, self._bounds):
+            if not lo <= v <= hi:  # also false for NaN
+                return self.finite(values, previous)
+        return np.array(values, dtype=np.float64), False
 
     def finite(self, raw, previous=None):
         """(observation inside the space, whether the rule changed ``raw``)."""

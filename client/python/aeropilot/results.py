@@ -12,11 +12,6 @@ _STATE_FIELDS = operator.attrgetter(*STATE_KEYS, "step")
 _OUTCOME_FIELDS = operator.attrgetter("reward", "terminated", "truncated")
 
 
-def observation(result):
-    # Slicing to a list first is about twice as fast as numpy reading the container.
-    return np.array(result.observation[:], dtype=np.float64)
-
-
 _INFO_KEYS = STATE_KEYS + ("step",)
 
 
