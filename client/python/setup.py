@@ -24,7 +24,8 @@ from setuptools.command.build_py import build_py
 
 HERE = pathlib.Path(__file__).resolve().parent
 PROTO_DIR = pathlib.Path(os.environ.get("AEROPILOT_PROTO_DIR", HERE.parent.parent / "proto"))
-BASE_DEPENDENCIES = ["numpy>=1.21", "gymnasium>=1.0"]
+# gymnasium 1.1: vector.AutoresetMode (AirframeEnv alone also runs on 1.0).
+BASE_DEPENDENCIES = ["numpy>=1.21", "gymnasium>=1.1"]
 
 
 def _protos():
