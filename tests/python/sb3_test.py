@@ -8,13 +8,17 @@ import pytest
 
 import aeropilot
 
-sb3_env_checker = pytest.importorskip(
-    "stable_baselines3.common.env_checker",
-    reason="stable-baselines3 is not installed here (docs/python.md, Stable-Baselines3)")
+@pytest.fixture
+def sb3_env_checker():
+    # Inside the tests, so that a suite without SB3 reports them skipped (a
+    # module-level skip leaves pytest nothing collected: exit code 5).
+    return pytest.importorskip(
+        "stable_baselines3.common.env_checker",
+        reason="stable-baselines3 is not installed here (docs/python.md, Stable-Baselines3)")
 
 
 @pytest.mark.parametrize("env_id", sorted(aeropilot.ENV_IDS))
-def test_sb3_check_env_passes_with_warnings_as_errors(target, env_id):
+def test_sb3_check_env_passes_with_warnings_as_errors(sb3_env_checker, target, env_id):
     env = gymnasium.make(env_id, target=target)
     try:
         with warnings.catch_warnings():
