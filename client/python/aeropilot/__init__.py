@@ -1,12 +1,13 @@
 """Python client of the aeropilot airframe environment service.
 
 ``AirframeEnv`` is one episode as a ``gymnasium.Env`` (registered as
-``aeropilot/Airframe-v0`` and ``aeropilot/AirframeFin-v0``),
-``VectorAirframeEnv`` many episodes over one ``Session`` stream as a
-``gymnasium.vector.VectorEnv``, and
-``get_spec`` the server's description of spaces, options and limits, and
-``Policy`` a trained actor loaded from a checkpoint. Server errors are raised
-as ``EnvError`` (``InvalidArgumentError`` for bad input).
+``aeropilot/Airframe-v0`` and ``aeropilot/AirframeFin-v0`` by ``import
+aeropilot``), ``VectorAirframeEnv`` many episodes over one ``Session`` stream as
+a ``gymnasium.vector.VectorEnv`` (with step_async/step_wait and EnvPool-style
+send/recv), ``get_spec`` the server's description of spaces, options and
+limits, ``Policy`` a trained actor loaded from a checkpoint and ``fly_policy``
+one episode flown with it. Server errors are raised as ``EnvError``
+(``InvalidArgumentError`` for bad input). Usage: docs/python.md.
 """
 import os as _os
 

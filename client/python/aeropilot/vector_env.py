@@ -123,8 +123,8 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         if options is not None and hasattr(options, "items") and "reset_mask" in options:
             mask = _check_mask(options.pop("reset_mask"), self.num_envs)
         env_ids = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
-        if mask is None and not self._reset_done and isinstance(seed, (int, np.integer)):
-            super().reset(seed=int(seed))
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's
         seeds = self._seed_list(seed)
         option_list = self._options_list(options)
         ticket = self._send_reset(env_ids, [option_list[i] for i in env_ids],
