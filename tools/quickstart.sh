@@ -30,7 +30,7 @@ start_server() {  # program; sets $address to the HOST:PORT it announces
 start_server aeropilot-env-server
 target=$address
 echo "env server at $target"
-PYTHONPATH=client/python /usr/bin/python3 -m aeropilot.fly --target "$target" \
+.venv/bin/python -m aeropilot.fly --target "$target" \
   --episodes "${EPISODES:-5}" --gains 1.2,0.01,5,-0.25 --seed "${SEED:-1}"
 
 episodes=${TRAIN_EPISODES:-60}
