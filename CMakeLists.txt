@@ -61,6 +61,18 @@ find_package(nlohmann_json REQUIRED)
 
 enable_testing()
 
+# The project's Python: the venv tools/install_deps.sh makes at <repo>/.venv
+# (the client and its tests; the dm_env_rpc descriptors are read from it).
+set(AEROPILOT_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python CACHE FILEPATH
+    "The project's Python (a venv made by tools/install_deps.sh) for the client and its tests")
+if(AEROPILOT_PYTHON STREQUAL "/usr/bin/python3")
+  # A build directory configured before the venv existed cached Debian's
+  # interpreter (the old default), which has no Gymnasium.
+  set(AEROPILOT_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python CACHE FILEPATH
+      "The project's Python (a venv made by tools/install_deps.sh) for the client and its tests"
+      FORCE)
+endif()
+
 add_subdirectory(proto)
 add_subdirectory(proto/dm_env_rpc)
 add_subdirectory(server/sim)

@@ -10,15 +10,7 @@
 #    into client/python/aeropilot/_proto/ (git-ignored) with the system protoc
 #    and grpc_python_plugin, for running the package from the source tree on
 #    PYTHONPATH with Debian's python3 (the aeropilot-eval wrapper does).
-set(AEROPILOT_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python CACHE FILEPATH
-    "The project's Python (a venv made by tools/install_deps.sh) for the client and its tests")
-if(AEROPILOT_PYTHON STREQUAL "/usr/bin/python3")
-  # A build directory configured before the venv existed cached Debian's
-  # interpreter (the old default), which has no Gymnasium.
-  set(AEROPILOT_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python CACHE FILEPATH
-      "The project's Python (a venv made by tools/install_deps.sh) for the client and its tests"
-      FORCE)
-endif()
+# (AEROPILOT_PYTHON is defined once, in the root CMakeLists.txt.)
 
 find_program(AEROPILOT_GRPC_PYTHON_PLUGIN grpc_python_plugin REQUIRED)
 

@@ -4,8 +4,6 @@
 # dm_env_rpc.proto and its imports, then Debian's protoc and grpc_cpp_plugin
 # generate C++ from it (--descriptor_set_in) into aeropilot_dm_env_rpc_proto.
 # Without dm-env-rpc in that Python the transport is skipped, not the build.
-set(AEROPILOT_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python CACHE FILEPATH
-    "The project's Python (tools/install_deps.sh makes <repo>/.venv)")
 
 execute_process(
   COMMAND ${AEROPILOT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/write_descriptor_set.py --sources
