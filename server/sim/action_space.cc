@@ -9,8 +9,6 @@
 namespace aeropilot::sim {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
 // Paper Table "Normalisation constants": the actor's tanh output times these.
 constexpr Dimension kGainsAction[] = {
     {"K_DC", "-", -3.0, 3.0},
@@ -21,15 +19,20 @@ constexpr Dimension kGainsAction[] = {
 constexpr Dimension kFinAction[] = {
     {"delta_c", "rad", -kFinCommandMaxRad, kFinCommandMaxRad},
 };
-constexpr Dimension kGainsObservation[] = {
-    {"alpha", "rad", -kInf, kInf},
-    {"mach", "-", -kInf, kInf},
-    {"h", "m", -kInf, kInf},
-};
+// The observation box: bounds far past anything a flying (not diverged)
+// episode reaches (the envelope starts at |alpha0| <= 20 deg, M 2-4,
+// 6-14 km; a_z of a stable loop stays within a few hundred m/s^2), so that
+// learners and Gymnasium's checker see a finite box. The sim does not clip:
+// a diverging state leaves the box and the episode terminates (non-finite,
+// or past alpha_limit_deg); clients that promise observations inside the box
+// apply their documented rule (Python: docs/python.md).
+constexpr Dimension kAlphaObs = {"alpha", "rad", -kPi, kPi};
+constexpr Dimension kMachObs = {"mach", "-", 0.0, 10.0};
+constexpr Dimension kHeightObs = {"h", "m", 0.0, 50000.0};
+constexpr Dimension kGainsObservation[] = {kAlphaObs, kMachObs, kHeightObs};
 constexpr Dimension kFinObservation[] = {
-    {"alpha", "rad", -kInf, kInf}, {"q", "rad/s", -kInf, kInf},
-    {"mach", "-", -kInf, kInf},    {"h", "m", -kInf, kInf},
-    {"az", "m/s^2", -kInf, kInf},  {"az_ref", "m/s^2", -kInf, kInf},
+    kAlphaObs, {"q", "rad/s", -100.0, 100.0}, kMachObs, kHeightObs,
+    {"az", "m/s^2", -5000.0, 5000.0}, {"az_ref", "m/s^2", -5000.0, 5000.0},
 };
 
 }  // namespace

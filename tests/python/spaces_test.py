@@ -6,7 +6,7 @@ import pytest
 
 import aeropilot
 from aeropilot.actions import ActionMap
-from aeropilot.observations import ENVELOPE, ObservationMap
+from aeropilot.observations import ObservationMap
 
 PHYSICAL_GAINS = gymnasium.spaces.Box(np.array([-3.0, -0.05, -100.0, -2.0]),
                                       np.array([3.0, 0.05, 100.0, 2.0]), dtype=np.float64)
@@ -31,11 +31,10 @@ def test_physical_actions_pass_through():
 
 
 def test_observation_rule_keeps_the_last_finite_value_and_clips():
-    server = gymnasium.spaces.Box(-np.inf, np.inf, (3,), np.float64)
+    server = gymnasium.spaces.Box(np.array([-np.pi, 0.0, 0.0]), np.array([np.pi, 10.0, 50000.0]),
+                                  dtype=np.float64)
     m = ObservationMap(server, ("alpha", "mach", "h"))
-    assert np.all(np.isfinite(m.space.low)) and np.all(np.isfinite(m.space.high))
-    np.testing.assert_array_equal(m.space.high, [ENVELOPE["alpha"][1], ENVELOPE["mach"][1],
-                                                 ENVELOPE["h"][1]])
+    assert m.space == server
     previous = np.array([0.1, 3.0, 10000.0])
     obs, changed = m.finite([0.2, 3.1, 10001.0], previous)
     np.testing.assert_array_equal(obs, [0.2, 3.1, 10001.0])
@@ -50,12 +49,16 @@ def test_observation_rule_keeps_the_last_finite_value_and_clips():
     np.testing.assert_array_equal(batch[0], [0.0, 3.0, 1.0])
 
 
-def test_a_finite_server_bound_is_kept():
+def test_an_infinite_server_bound_is_refused_naming_the_dimension():
     server = gymnasium.spaces.Box(np.array([-1.0, -np.inf]), np.array([1.0, np.inf]), dtype=np.float64)
-    m = ObservationMap(server, ("alpha", "mach"))
-    np.testing.assert_array_equal(m.space.low, [-1.0, ENVELOPE["mach"][0]])
     with pytest.raises(ValueError, match="'new_dim'"):
         ObservationMap(server, ("alpha", "new_dim"))
+
+
+def test_the_server_publishes_a_finite_observation_box(target):
+    with aeropilot.AirframeEnv(target) as env:
+        assert np.all(np.isfinite(env.observation_space.low))
+        np.testing.assert_allclose(env.observation_space.high, [np.pi, 10.0, 50000.0])
 
 
 def test_gains_spaces_come_from_the_server(target):

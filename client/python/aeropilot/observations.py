@@ -1,10 +1,9 @@
 """The observation space an env shows its user, and the rule that keeps every
 observation finite and inside it.
 
-The server's observation bounds (GetSpec) are used where finite. Where the
-server publishes an infinite bound, the client uses ENVELOPE below: bounds far
-past anything a flying (not diverged) episode reaches, so that learners that
-read the bounds (and Gymnasium's checker) see a finite box.
+The box is the server's (GetSpec: the sim's observation space, finite bounds
+far past anything a flying, not diverged, episode reaches); the client adds
+no bounds of its own.
 
 The rule, applied to every observation a reset or step returns:
   1. a non-finite component (a diverged state: NaN or inf) takes that
@@ -21,15 +20,6 @@ import math
 import gymnasium
 import numpy as np
 
-# name -> (low, high) in the server's units (rad, rad/s, -, m, m/s^2).
-ENVELOPE = {
-    "alpha": (-math.pi, math.pi),
-    "q": (-100.0, 100.0),
-    "mach": (0.0, 10.0),
-    "h": (0.0, 50000.0),
-    "az": (-5000.0, 5000.0),
-    "az_ref": (-5000.0, 5000.0),
-}
 
 
 class ObservationMap:
@@ -41,12 +31,8 @@ class ObservationMap:
         high = server_space.high.astype(np.float64).copy()
         for i, name in enumerate(names):
             if not math.isfinite(low[i]) or not math.isfinite(high[i]):
-                if name not in ENVELOPE:
-                    raise ValueError(f"observation dimension {name!r}: the server gives no finite "
-                                     "bound and the client has no envelope for it")
-                env_low, env_high = ENVELOPE[name]
-                low[i] = low[i] if math.isfinite(low[i]) else env_low
-                high[i] = high[i] if math.isfinite(high[i]) else env_high
+                raise ValueError(f"observation dimension {name!r}: the server publishes no finite "
+                                 f"bound ({low[i]}, {high[i]}); this client needs a finite box")
         self.names = tuple(names)
         self.space = gymnasium.spaces.Box(low, high, dtype=np.float64)
         self.centre = (low + high) / 2.0
