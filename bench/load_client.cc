@@ -34,9 +34,10 @@ bool LoadClient::Open() {
   // One TCP connection per client, as 16 separate processes would have.
   args.SetInt("aeropilot.load_client", config_.client_index);
   args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  std::string error;
-  channel_ = rpc::CreateClientChannel(config_.target, config_.security, args, &error);
-  if (!channel_) return Fail(error);
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      rpc::CreateClientChannel(config_.target, config_.security, args);
+  if (!channel.ok()) return Fail(std::string(channel.status().message()));
+  channel_ = *std::move(channel);
   if (!channel_->WaitForConnected(std::chrono::system_clock::now() + config_.rpc_deadline)) {
     return Fail("cannot connect to " + config_.target);
   }

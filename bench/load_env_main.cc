@@ -83,10 +83,9 @@ json Percentiles(std::vector<float> v) {
 
 bool LiveEpisodes(const std::string& target, const aeropilot::rpc::ClientSecurityOptions& security,
                   uint64_t* live) {
-  std::string error;
-  auto channel = aeropilot::rpc::CreateClientChannel(target, security, {}, &error);
-  if (!channel) return false;
-  auto stub = aeropilot::v1::EnvService::NewStub(channel);
+  auto channel = aeropilot::rpc::CreateClientChannel(target, security, {});
+  if (!channel.ok()) return false;
+  auto stub = aeropilot::v1::EnvService::NewStub(*channel);
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   aeropilot::v1::StatsRequest request;

@@ -14,4 +14,4 @@ add_library(aeropilot_rpc
   parse_status_interceptor.cc
   shutdown_flags.cc)
 target_include_directories(aeropilot_rpc PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_rpc PUBLIC gRPC::grpc++ CLI11::CLI11)
+target_link_libraries(aeropilot_rpc PUBLIC gRPC::grpc++ CLI11::CLI11 absl::status absl::statusor)

@@ -18,47 +18,42 @@ std::string_view Trim(std::string_view s) {
 
 }  // namespace
 
-std::string CheckBearerTokenShape(std::string_view token) {
+absl::Status CheckBearerTokenShape(std::string_view token) {
   if (token.size() < kMinTokenLength || token.size() > kMaxTokenLength) {
-    return "the token must be " + std::to_string(kMinTokenLength) + " to " +
-           std::to_string(kMaxTokenLength) + " characters long, not " +
-           std::to_string(token.size());
+    return absl::InvalidArgumentError(
+        "the token must be " + std::to_string(kMinTokenLength) + " to " +
+        std::to_string(kMaxTokenLength) + " characters long, not " + std::to_string(token.size()));
   }
   for (size_t i = 0; i < token.size(); ++i) {
     const unsigned char c = static_cast<unsigned char>(token[i]);
     if (c < 0x21 || c > 0x7e) {
-      return "character " + std::to_string(i) +
-             " of the token is not visible ASCII (spaces and control characters are not allowed)";
+      return absl::InvalidArgumentError(
+          "character " + std::to_string(i) +
+          " of the token is not visible ASCII (spaces and control characters are not allowed)");
     }
   }
-  return {};
+  return absl::OkStatus();
 }
 
-bool LoadBearerToken(const std::string& inline_token, const std::string& token_file,
-                     std::string* token, std::string* error) {
+absl::StatusOr<std::string> LoadBearerToken(const std::string& inline_token,
+                                            const std::string& token_file) {
   if (!inline_token.empty() && !token_file.empty()) {
-    *error = "--auth-token-file: give either --auth-token or --auth-token-file, not both";
-    return false;
+    return absl::InvalidArgumentError(
+        "--auth-token-file: give either --auth-token or --auth-token-file, not both");
   }
-  if (inline_token.empty() && token_file.empty()) {
-    token->clear();
-    return true;
-  }
+  if (inline_token.empty() && token_file.empty()) return std::string();
   std::string field = "--auth-token";
   std::string candidate = inline_token;
   if (!token_file.empty()) {
     field = "--auth-token-file";
-    std::string contents;
-    if (!ReadTextFile(token_file, field, &contents, error)) return false;
-    candidate = std::string(Trim(contents));
+    absl::StatusOr<std::string> contents = ReadTextFile(token_file, field);
+    if (!contents.ok()) return contents.status();
+    candidate = std::string(Trim(*contents));
   }
-  const std::string why = CheckBearerTokenShape(candidate);
-  if (!why.empty()) {
-    *error = field + ": " + why;
-    return false;
+  if (const absl::Status shape = CheckBearerTokenShape(candidate); !shape.ok()) {
+    return absl::InvalidArgumentError(field + ": " + std::string(shape.message()));
   }
-  *token = std::move(candidate);
-  return true;
+  return candidate;
 }
 
 std::string BearerHeaderValue(std::string_view token) {

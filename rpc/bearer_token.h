@@ -6,6 +6,9 @@
 #include <string>
 #include <string_view>
 
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
 namespace aeropilot::rpc {
 
 inline constexpr const char* kAuthorizationHeader = "authorization";
@@ -13,14 +16,16 @@ inline constexpr const char* kAuthorizationHeader = "authorization";
 // Resolves the token from --auth-token (`inline_token`) or --auth-token-file
 // (`token_file`; surrounding whitespace, e.g. the trailing newline, is
 // dropped). At most one may be set; neither set gives an empty token (no
-// authentication). Returns false with `error` naming the flag when both are
-// set, the file cannot be read, or the token is not 16-4096 visible ASCII
-// characters (no spaces: it must fit an HTTP header value unchanged).
-bool LoadBearerToken(const std::string& inline_token, const std::string& token_file,
-                     std::string* token, std::string* error);
+// authentication). Fails with a message naming the flag: INVALID_ARGUMENT
+// when both are set or the token is not 16-4096 visible ASCII characters (no
+// spaces: it must fit an HTTP header value unchanged), ReadTextFile's error
+// when the file cannot be read.
+absl::StatusOr<std::string> LoadBearerToken(const std::string& inline_token,
+                                            const std::string& token_file);
 
-// Empty if `token` is usable, else why not (without the flag name).
-std::string CheckBearerTokenShape(std::string_view token);
+// OK if `token` is usable, else INVALID_ARGUMENT saying why (without the flag
+// name, which the caller knows).
+absl::Status CheckBearerTokenShape(std::string_view token);
 
 // "Bearer <token>".
 std::string BearerHeaderValue(std::string_view token);

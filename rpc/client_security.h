@@ -9,6 +9,8 @@
 #include <grpcpp/channel.h>
 #include <grpcpp/support/channel_arguments.h>
 
+#include "absl/status/statusor.h"
+
 namespace aeropilot::rpc {
 
 struct ClientSecurityOptions {
@@ -24,13 +26,13 @@ struct ClientSecurityOptions {
 };
 
 // A channel to `target` with `args` (message sizes, keepalive, ...) plus the
-// security settings. Returns nullptr with `error` naming the flag on a bad
-// setting (unreadable file, half a key pair, malformed token). Does not
-// connect: a TLS or token mismatch shows up as the first call's status
-// (UNAVAILABLE for a failed handshake, UNAUTHENTICATED for the token).
-std::shared_ptr<grpc::Channel> CreateClientChannel(const std::string& target,
-                                                   const ClientSecurityOptions& options,
-                                                   grpc::ChannelArguments args,
-                                                   std::string* error);
+// security settings. A bad setting fails with a message naming the flag:
+// INVALID_ARGUMENT for half a key pair, a server name without TLS or a
+// malformed token, ReadTextFile's error (NOT_FOUND, PERMISSION_DENIED, ...)
+// for a file that cannot be read. Does not connect: a TLS or token mismatch
+// shows up as the first call's status (UNAVAILABLE for a failed handshake,
+// UNAUTHENTICATED for the token).
+absl::StatusOr<std::shared_ptr<grpc::Channel>> CreateClientChannel(
+    const std::string& target, const ClientSecurityOptions& options, grpc::ChannelArguments args);
 
 }  // namespace aeropilot::rpc

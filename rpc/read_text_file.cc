@@ -5,23 +5,37 @@
 #include <fstream>
 #include <sstream>
 
-namespace aeropilot::rpc {
+#include "absl/status/status.h"
 
-bool ReadTextFile(const std::string& path, const std::string& field, std::string* contents,
-                  std::string* error) {
+namespace aeropilot::rpc {
+namespace {
+
+absl::Status CannotRead(int error_number, const std::string& message) {
+  switch (error_number) {
+    case ENOENT:
+    case ENOTDIR:
+      return absl::NotFoundError(message);
+    case EACCES:
+    case EPERM:
+      return absl::PermissionDeniedError(message);
+    default:
+      return absl::InvalidArgumentError(message);
+  }
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> ReadTextFile(const std::string& path, const std::string& field) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    *error = field + ": cannot read '" + path + "': " + std::strerror(errno);
-    return false;
+    const int error_number = errno;
+    return CannotRead(error_number,
+                      field + ": cannot read '" + path + "': " + std::strerror(error_number));
   }
   std::ostringstream buffer;
   buffer << in.rdbuf();
-  if (in.bad()) {
-    *error = field + ": error reading '" + path + "'";
-    return false;
-  }
-  *contents = buffer.str();
-  return true;
+  if (in.bad()) return absl::InvalidArgumentError(field + ": error reading '" + path + "'");
+  return buffer.str();
 }
 
 }  // namespace aeropilot::rpc

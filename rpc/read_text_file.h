@@ -3,11 +3,14 @@
 
 #include <string>
 
+#include "absl/status/statusor.h"
+
 namespace aeropilot::rpc {
 
-// Reads `path` into `contents`. On failure returns false and sets `error` to
-// "<field>: cannot read '<path>': <reason>" (field: the flag that named it).
-bool ReadTextFile(const std::string& path, const std::string& field, std::string* contents,
-                  std::string* error);
+// The contents of `path`. On failure an error naming the flag that named the
+// file (`field`): "<field>: cannot read '<path>': <reason>", NOT_FOUND when it
+// does not exist, PERMISSION_DENIED when it may not be read, else
+// INVALID_ARGUMENT (the setting names something that is not a readable file).
+absl::StatusOr<std::string> ReadTextFile(const std::string& path, const std::string& field);
 
 }  // namespace aeropilot::rpc

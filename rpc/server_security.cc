@@ -2,6 +2,8 @@
 
 #include <grpcpp/security/server_credentials.h>
 
+#include "absl/status/status.h"
+
 #include "rpc/bearer_token.h"
 #include "rpc/read_text_file.h"
 
@@ -12,14 +14,12 @@ bool LooksLikePem(const std::string& contents) {
   return contents.find("-----BEGIN ") != std::string::npos;
 }
 
-bool ReadPem(const std::string& path, const std::string& field, std::string* contents,
-             std::string* error) {
-  if (!ReadTextFile(path, field, contents, error)) return false;
-  if (!LooksLikePem(*contents)) {
-    *error = field + ": '" + path + "' is not PEM (no '-----BEGIN' line)";
-    return false;
+absl::StatusOr<std::string> ReadPem(const std::string& path, const std::string& field) {
+  absl::StatusOr<std::string> contents = ReadTextFile(path, field);
+  if (contents.ok() && !LooksLikePem(*contents)) {
+    return absl::InvalidArgumentError(field + ": '" + path + "' is not PEM (no '-----BEGIN' line)");
   }
-  return true;
+  return contents;
 }
 
 bool IsUnixAddress(const std::string& address) {
@@ -41,44 +41,45 @@ bool IsLoopbackAddress(const std::string& address) {
   return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
 
-std::shared_ptr<grpc::ServerCredentials> MakeServerCredentials(
-    const ServerSecurityOptions& options, const std::string& address, std::string* error) {
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
+    const ServerSecurityOptions& options, const std::string& address) {
   if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
-    *error = options.tls_cert_file.empty() ? "--tls-cert: required with --tls-key"
-                                           : "--tls-key: required with --tls-cert";
-    return nullptr;
+    return absl::InvalidArgumentError(options.tls_cert_file.empty()
+                                          ? "--tls-cert: required with --tls-key"
+                                          : "--tls-key: required with --tls-cert");
   }
   if (!options.tls_client_ca_file.empty() && !options.tls()) {
-    *error = "--tls-client-ca: needs --tls-cert and --tls-key (mTLS is TLS plus client "
-             "certificates)";
-    return nullptr;
+    return absl::InvalidArgumentError(
+        "--tls-client-ca: needs --tls-cert and --tls-key (mTLS is TLS plus client "
+        "certificates)");
   }
-  std::string token;
-  if (!LoadBearerToken(options.auth_token, options.auth_token_file, &token, error)) {
-    return nullptr;
-  }
+  absl::StatusOr<std::string> token = LoadBearerToken(options.auth_token, options.auth_token_file);
+  if (!token.ok()) return token.status();
 
   std::shared_ptr<grpc::ServerCredentials> credentials;
   if (options.tls()) {
     grpc::SslServerCredentialsOptions ssl;
+    absl::StatusOr<std::string> key = ReadPem(options.tls_key_file, "--tls-key");
+    if (!key.ok()) return key.status();
+    absl::StatusOr<std::string> cert = ReadPem(options.tls_cert_file, "--tls-cert");
+    if (!cert.ok()) return cert.status();
     grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
-    if (!ReadPem(options.tls_key_file, "--tls-key", &pair.private_key, error) ||
-        !ReadPem(options.tls_cert_file, "--tls-cert", &pair.cert_chain, error)) {
-      return nullptr;
-    }
+    pair.private_key = *std::move(key);
+    pair.cert_chain = *std::move(cert);
     ssl.pem_key_cert_pairs.push_back(std::move(pair));
     if (!options.tls_client_ca_file.empty()) {
-      if (!ReadPem(options.tls_client_ca_file, "--tls-client-ca", &ssl.pem_root_certs, error)) {
-        return nullptr;
-      }
+      absl::StatusOr<std::string> client_ca =
+          ReadPem(options.tls_client_ca_file, "--tls-client-ca");
+      if (!client_ca.ok()) return client_ca.status();
+      ssl.pem_root_certs = *std::move(client_ca);
       ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
     }
     credentials = grpc::SslServerCredentials(ssl);
-  } else if (!token.empty()) {
+  } else if (!token->empty()) {
     if (!IsLoopbackAddress(address)) {
-      *error = "--auth-token: a token without TLS would cross the network in clear text; on '" +
-               address + "' add --tls-cert/--tls-key, or listen on 127.0.0.1";
-      return nullptr;
+      return absl::InvalidArgumentError(
+          "--auth-token: a token without TLS would cross the network in clear text; on '" +
+          address + "' add --tls-cert/--tls-key, or listen on 127.0.0.1");
     }
     // Local credentials carry no handshake (plaintext clients connect as
     // before) but, unlike insecure ones, run an AuthMetadataProcessor; they
@@ -89,12 +90,11 @@ std::shared_ptr<grpc::ServerCredentials> MakeServerCredentials(
     return grpc::InsecureServerCredentials();
   }
   if (credentials == nullptr) {
-    *error = "--tls-cert: gRPC could not build server credentials";
-    return nullptr;
+    return absl::InvalidArgumentError("--tls-cert: gRPC could not build server credentials");
   }
-  if (!token.empty()) {
+  if (!token->empty()) {
     credentials->SetAuthMetadataProcessor(
-        std::make_shared<BearerTokenProcessor>(token, options.open_methods));
+        std::make_shared<BearerTokenProcessor>(*token, options.open_methods));
   }
   return credentials;
 }

@@ -20,6 +20,7 @@
 
 #include <grpcpp/security/server_credentials.h>
 
+#include "absl/status/statusor.h"
 #include "rpc/bearer_token_processor.h"
 
 namespace aeropilot::rpc {
@@ -37,10 +38,13 @@ struct ServerSecurityOptions {
 };
 
 // Credentials for ServerBuilder::AddListeningPort at `address` ("HOST:PORT"
-// or "unix:PATH"). Reads and checks every file and the token; on a bad
-// setting returns nullptr with `error` naming the flag ("--tls-key: ...").
-std::shared_ptr<grpc::ServerCredentials> MakeServerCredentials(
-    const ServerSecurityOptions& options, const std::string& address, std::string* error);
+// or "unix:PATH"). Reads and checks every file and the token. A bad setting
+// fails with a message naming the flag ("--tls-key: ..."): INVALID_ARGUMENT
+// for half a key pair, a client CA without TLS, a file that is not PEM, a
+// malformed token or a token without TLS off loopback; ReadTextFile's error
+// (NOT_FOUND, PERMISSION_DENIED, ...) for a file that cannot be read.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
+    const ServerSecurityOptions& options, const std::string& address);
 
 // One line for the start-up log, e.g. "TLS with client certificates, bearer
 // token"; never includes the secret.

@@ -16,10 +16,9 @@ namespace {
 // shared, with the settle below, they reach all three). With one address
 // this is pick_first. The channel lives while a session holds it: when all
 // let go, the next Open gets a fresh one. `*created` tells whether this call made the channel.
-std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
-                                             const rpc::ClientSecurityOptions& security,
-                                             const grpc::ChannelArguments& args,
-                                             std::string* error, bool* created) {
+absl::StatusOr<std::shared_ptr<grpc::Channel>> SharedChannel(
+    const std::string& target, const rpc::ClientSecurityOptions& security,
+    const grpc::ChannelArguments& args, bool* created) {
   static std::mutex mu;
   static std::map<std::string, std::weak_ptr<grpc::Channel>> channels;
   const std::string key = target + '\n' + (security.tls ? "tls" : "-") + '\n' + security.tls_ca_file +
@@ -29,9 +28,10 @@ std::shared_ptr<grpc::Channel> SharedChannel(const std::string& target,
   std::lock_guard lock(mu);
   *created = false;
   if (auto existing = channels[key].lock()) return existing;
-  auto channel = rpc::CreateClientChannel(target, security, args, error);
-  if (channel) channels[key] = channel;
-  *created = channel != nullptr;
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      rpc::CreateClientChannel(target, security, args);
+  if (channel.ok()) channels[key] = *channel;
+  *created = channel.ok();
   return channel;
 }
 
@@ -60,10 +60,11 @@ absl::Status EnvSession::Open(std::chrono::milliseconds timeout) {
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
   args.SetLoadBalancingPolicyName("round_robin");
-  std::string error;
   bool created = false;
-  channel_ = SharedChannel(target_, security_, args, &error, &created);
-  if (!channel_) return absl::InvalidArgumentError(error);
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      SharedChannel(target_, security_, args, &created);
+  if (!channel.ok()) return channel.status();
+  channel_ = *std::move(channel);
   if (!channel_->WaitForConnected(std::chrono::system_clock::now() + timeout)) {
     channel_.reset();
     return absl::UnavailableError("cannot connect to " + target_);

@@ -60,11 +60,9 @@ int main(int argc, char** argv) {
   }
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (targets.empty()) targets.push_back("127.0.0.1:50051");
-  {
-    // Bad TLS / token settings are usage errors, not a lost server.
-    std::string error;
-    if (!rpc::CreateClientChannel(targets.front(), security, {}, &error)) return Usage(error);
-  }
+  // Bad TLS / token settings are usage errors, not a lost server.
+  if (auto channel = rpc::CreateClientChannel(targets.front(), security, {}); !channel.ok())
+    return Usage(std::string(channel.status().message()));
   if (!resume_dir.empty()) {
     if (force) return Usage("--force: a resumed run keeps its outputs (leave out --force or --resume)");
     if (!out_dir.empty() && out_dir != resume_dir) return Usage("--out: must be the --resume directory (or left out)");

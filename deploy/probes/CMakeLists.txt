@@ -25,7 +25,7 @@ target_compile_options(aeropilot_health_proto PRIVATE -w)
 add_library(aeropilot_deploy_probes health_check.cc resolve_addresses.cc)
 target_include_directories(aeropilot_deploy_probes PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(aeropilot_deploy_probes PUBLIC aeropilot_health_proto aeropilot_rpc
-                      gRPC::grpc++)
+                      gRPC::grpc++ absl::status absl::statusor)
 
 add_executable(aeropilot-health-probe health_probe_main.cc)
 target_link_libraries(aeropilot-health-probe PRIVATE aeropilot_deploy_probes CLI11::CLI11)

@@ -47,17 +47,20 @@ grpc::ChannelArguments ProbeChannelArguments() {
 Poll PollOnce(const std::string& host, int port, int timeout_ms,
               const aeropilot::rpc::ClientSecurityOptions& security, Channels* channels) {
   Poll poll;
-  const auto addresses = aeropilot::deploy::ResolveAddresses(host, port, &poll.problem);
-  for (const auto& address : addresses) {
+  const auto addresses = aeropilot::deploy::ResolveAddresses(host, port);
+  if (!addresses.ok()) {
+    poll.problem = std::string(addresses.status().message());
+    return poll;
+  }
+  for (const auto& address : *addresses) {
     auto& channel = (*channels)[address];
     if (!channel) {
-      std::string error;
-      channel = aeropilot::rpc::CreateClientChannel(address, security, ProbeChannelArguments(),
-                                                       &error);
-      if (!channel) {  // checked before the first poll; files may change meanwhile
-        poll.problem = error;
+      auto made = aeropilot::rpc::CreateClientChannel(address, security, ProbeChannelArguments());
+      if (!made.ok()) {  // checked before the first poll; files may change meanwhile
+        poll.problem = std::string(made.status().message());
         continue;
       }
+      channel = *std::move(made);
     }
     auto stub = aeropilot::v1::EnvService::NewStub(channel);
     grpc::ClientContext context;
@@ -111,13 +114,12 @@ int main(int argc, char** argv) {
   // Each replica is called by its IP address, so by default the server
   // certificate is checked against --host, the name clients use.
   if (security.uses_tls() && security.tls_server_name.empty()) security.tls_server_name = host;
-  {
-    std::string error;
-    if (!aeropilot::rpc::CreateClientChannel(host + ":" + std::to_string(port), security,
-                                                grpc::ChannelArguments(), &error)) {
-      std::fprintf(stderr, "aeropilot-env-stats: %s\n", error.c_str());
-      return 2;
-    }
+  if (auto checked = aeropilot::rpc::CreateClientChannel(host + ":" + std::to_string(port),
+                                                         security, grpc::ChannelArguments());
+      !checked.ok()) {
+    std::fprintf(stderr, "aeropilot-env-stats: %s\n",
+                 std::string(checked.status().message()).c_str());
+    return 2;
   }
 
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);

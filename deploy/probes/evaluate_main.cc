@@ -158,9 +158,9 @@ int main(int argc, char** argv) {
 
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);
-  std::string channel_error;
-  auto channel = aeropilot::rpc::CreateClientChannel(address, security, args, &channel_error);
-  if (!channel) return Usage(channel_error);
+  auto made = aeropilot::rpc::CreateClientChannel(address, security, args);
+  if (!made.ok()) return Usage(std::string(made.status().message()));
+  const std::shared_ptr<grpc::Channel> channel = *std::move(made);
   auto stub = aeropilot::v1::EvalService::NewStub(channel);
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() +

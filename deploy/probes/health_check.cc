@@ -46,10 +46,9 @@ HealthResult CheckHealth(const std::shared_ptr<grpc::Channel>& channel, const st
 HealthResult CheckHealth(const std::string& target, const std::string& service,
                          std::chrono::milliseconds timeout,
                          const rpc::ClientSecurityOptions& security) {
-  std::string error;
-  auto channel = rpc::CreateClientChannel(target, security, grpc::ChannelArguments(), &error);
-  if (!channel) return {false, error, true};
-  return CheckHealth(channel, service, timeout);
+  auto channel = rpc::CreateClientChannel(target, security, grpc::ChannelArguments());
+  if (!channel.ok()) return {false, std::string(channel.status().message()), true};
+  return CheckHealth(*channel, service, timeout);
 }
 
 }  // namespace aeropilot::deploy

@@ -6,18 +6,34 @@
 
 #include <algorithm>
 
-namespace aeropilot::deploy {
+#include "absl/status/status.h"
 
-std::vector<std::string> ResolveAddresses(const std::string& host, int port, std::string* error) {
+namespace aeropilot::deploy {
+namespace {
+
+absl::Status NotResolved(int getaddrinfo_error, const std::string& message) {
+  switch (getaddrinfo_error) {
+    case EAI_NONAME:
+#ifdef EAI_NODATA
+    case EAI_NODATA:
+#endif
+      return absl::NotFoundError(message);
+    case EAI_AGAIN:
+      return absl::UnavailableError(message);
+    default:
+      return absl::UnknownError(message);
+  }
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<std::string>> ResolveAddresses(const std::string& host, int port) {
   addrinfo hints{};
   hints.ai_family = AF_UNSPEC;
   hints.ai_socktype = SOCK_STREAM;
   addrinfo* list = nullptr;
   const int rc = getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &list);
-  if (rc != 0) {
-    if (error) *error = host + ": " + gai_strerror(rc);
-    return {};
-  }
+  if (rc != 0) return NotResolved(rc, host + ": " + gai_strerror(rc));
   std::vector<std::string> out;
   for (const addrinfo* ai = list; ai != nullptr; ai = ai->ai_next) {
     char text[INET6_ADDRSTRLEN] = {};
@@ -34,7 +50,7 @@ std::vector<std::string> ResolveAddresses(const std::string& host, int port, std
   freeaddrinfo(list);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
-  if (out.empty() && error) *error = host + ": no IPv4 or IPv6 address";
+  if (out.empty()) return absl::NotFoundError(host + ": no IPv4 or IPv6 address");
   return out;
 }
 

@@ -7,10 +7,15 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/statusor.h"
+
 namespace aeropilot::deploy {
 
-// Sorted and de-duplicated; IPv6 addresses come bracketed ("[::1]:50051").
-// Returns an empty list (and sets *error) when the name does not resolve.
-std::vector<std::string> ResolveAddresses(const std::string& host, int port, std::string* error);
+// Sorted and de-duplicated, never empty; IPv6 addresses come bracketed
+// ("[::1]:50051"). A name that does not resolve fails with "<host>: <reason>":
+// NOT_FOUND when DNS has no such name or no IPv4/IPv6 address for it,
+// UNAVAILABLE when the resolver could not answer now (try again), UNKNOWN
+// for any other getaddrinfo failure.
+absl::StatusOr<std::vector<std::string>> ResolveAddresses(const std::string& host, int port);
 
 }  // namespace aeropilot::deploy

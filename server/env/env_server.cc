@@ -76,10 +76,9 @@ absl::Status EnvServer::Start() {
   if (absl::Status valid = ValidateConfig(config_); !valid.ok()) return valid;
   const std::string host = ParseAddress(config_.address)->host;
 
-  std::string security_error;
-  const auto credentials =
-      rpc::MakeServerCredentials(config_.security, config_.address, &security_error);
-  if (!credentials) return absl::InvalidArgumentError(security_error);
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+      rpc::MakeServerCredentials(config_.security, config_.address);
+  if (!credentials.ok()) return credentials.status();
 
   core_ = std::make_unique<EnvCore>(config_);
   service_ = std::make_unique<EnvServiceImpl>(core_.get());
@@ -87,7 +86,7 @@ absl::Status EnvServer::Start() {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config_.address, credentials, &port_);
+  builder.AddListeningPort(config_.address, *credentials, &port_);
   // No SO_REUSEPORT (gRPC sets it by default on Linux): a second server on a
   // port already taken fails to start instead of silently sharing the port.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);

@@ -72,10 +72,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   opt.baseline = *std::move(baseline);
-  std::string cred_error;
-  auto creds = aeropilot::rpc::MakeServerCredentials(security, address, &cred_error);
-  if (!creds) {
-    spdlog::error("{}", cred_error);
+  auto creds = aeropilot::rpc::MakeServerCredentials(security, address);
+  if (!creds.ok()) {
+    spdlog::error("{}", std::string(creds.status().message()));
     return 2;
   }
 
@@ -83,7 +82,7 @@ int main(int argc, char** argv) {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(address, creds, &port);
+  builder.AddListeningPort(address, *creds, &port);
   // No SO_REUSEPORT (gRPC's default on Linux): a port already taken is an
   // error at start, not a port silently shared with another server.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);

@@ -81,19 +81,27 @@ TEST(Probes, NobodyListeningFailsWithinTheDeadline) {
 }
 
 TEST(Probes, ResolvesNumericAddressesAndNames) {
-  std::string error;
-  EXPECT_EQ(ResolveAddresses("127.0.0.1", 50051, &error),
-            std::vector<std::string>{"127.0.0.1:50051"});
-  EXPECT_EQ(ResolveAddresses("::1", 7, &error), std::vector<std::string>{"[::1]:7"});
-  const auto local = ResolveAddresses("localhost", 80, &error);
-  ASSERT_FALSE(local.empty()) << error;
-  for (const auto& a : local) EXPECT_TRUE(a == "127.0.0.1:80" || a == "[::1]:80") << a;
+  const auto numeric = ResolveAddresses("127.0.0.1", 50051);
+  ASSERT_TRUE(numeric.ok()) << numeric.status();
+  EXPECT_EQ(*numeric, std::vector<std::string>{"127.0.0.1:50051"});
+  const auto v6 = ResolveAddresses("::1", 7);
+  ASSERT_TRUE(v6.ok()) << v6.status();
+  EXPECT_EQ(*v6, std::vector<std::string>{"[::1]:7"});
+  const auto local = ResolveAddresses("localhost", 80);
+  ASSERT_TRUE(local.ok()) << local.status();
+  ASSERT_FALSE(local->empty());
+  for (const auto& a : *local) EXPECT_TRUE(a == "127.0.0.1:80" || a == "[::1]:80") << a;
 }
 
 TEST(Probes, UnresolvableNameIsAnErrorNamingIt) {
-  std::string error;
-  EXPECT_TRUE(ResolveAddresses("no-such-host.invalid", 50051, &error).empty());
-  EXPECT_NE(error.find("no-such-host.invalid"), std::string::npos) << error;
+  const auto resolved = ResolveAddresses("no-such-host.invalid", 50051);
+  ASSERT_FALSE(resolved.ok());
+  // NOT_FOUND from a resolver that answers; UNAVAILABLE (EAI_AGAIN) where
+  // DNS itself cannot be reached, as in a sandbox without network.
+  EXPECT_TRUE(absl::IsNotFound(resolved.status()) || absl::IsUnavailable(resolved.status()))
+      << resolved.status();
+  EXPECT_EQ(resolved.status().message().rfind("no-such-host.invalid: ", 0), 0u)
+      << resolved.status();
 }
 
 // ---------------------------------------------------------------------------
@@ -194,11 +202,11 @@ class ProbeBinariesTest : public ::testing::Test {
     options.baseline = aeropilot::eval::LoadBaselinePolicy(
         std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv").value();
     eval_service_ = new aeropilot::eval::EvalServiceImpl(options);
-    auto credentials = aeropilot::rpc::MakeServerCredentials(tls_token, "127.0.0.1:0", &error);
-    ASSERT_NE(credentials, nullptr) << error;
+    auto credentials = aeropilot::rpc::MakeServerCredentials(tls_token, "127.0.0.1:0");
+    ASSERT_TRUE(credentials.ok()) << credentials.status();
     grpc::ServerBuilder builder;
     int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", credentials, &port);
+    builder.AddListeningPort("127.0.0.1:0", *credentials, &port);
     builder.RegisterService(eval_service_);
     eval_server_ = builder.BuildAndStart().release();
     ASSERT_NE(port, 0);

@@ -40,13 +40,12 @@ class AccessControlTest : public testing::CertificateTest {
 
   // Starts the server on 127.0.0.1 with `options`; returns the target.
   std::string Serve(const ServerSecurityOptions& options) {
-    std::string error;
-    auto credentials = MakeServerCredentials(options, "127.0.0.1:0", &error);
-    EXPECT_NE(credentials, nullptr) << error;
-    if (credentials == nullptr) return {};
+    auto credentials = MakeServerCredentials(options, "127.0.0.1:0");
+    EXPECT_TRUE(credentials.ok()) << credentials.status();
+    if (!credentials.ok()) return {};
     grpc::ServerBuilder builder;
     int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", credentials, &port);
+    builder.AddListeningPort("127.0.0.1:0", *credentials, &port);
     builder.RegisterService(&health_);
     server_ = builder.BuildAndStart();
     EXPECT_NE(server_, nullptr);
@@ -56,10 +55,9 @@ class AccessControlTest : public testing::CertificateTest {
 
   static std::shared_ptr<grpc::Channel> Connect(const std::string& target,
                                                 const ClientSecurityOptions& options) {
-    std::string error;
-    auto channel = CreateClientChannel(target, options, grpc::ChannelArguments(), &error);
-    EXPECT_NE(channel, nullptr) << error;
-    return channel;
+    auto channel = CreateClientChannel(target, options, grpc::ChannelArguments());
+    EXPECT_TRUE(channel.ok()) << channel.status();
+    return channel.ok() ? *std::move(channel) : nullptr;
   }
 
   static void SetDeadline(grpc::ClientContext* context) {
@@ -210,12 +208,15 @@ TEST_F(AccessControlTest, TlsWithTokenNeedsBoth) {
 TEST_F(AccessControlTest, TokenWithoutTlsIsRefusedOffLoopback) {
   ServerSecurityOptions server;
   server.auth_token = kToken;
-  std::string error;
-  EXPECT_EQ(MakeServerCredentials(server, "0.0.0.0:50051", &error), nullptr);
-  EXPECT_EQ(error.rfind("--auth-token:", 0), 0u) << error;
+  const auto refused = MakeServerCredentials(server, "0.0.0.0:50051");
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument) << refused.status();
+  EXPECT_EQ(refused.status().message().rfind("--auth-token: a token without TLS", 0), 0u)
+      << refused.status();
   ServerSecurityOptions tls = TlsServer();
   tls.auth_token = kToken;
-  EXPECT_NE(MakeServerCredentials(tls, "0.0.0.0:50051", &error), nullptr) << error;
+  const auto accepted = MakeServerCredentials(tls, "0.0.0.0:50051");
+  ASSERT_TRUE(accepted.ok()) << accepted.status();
+  EXPECT_NE(*accepted, nullptr);
 }
 
 }  // namespace

@@ -35,12 +35,11 @@ class EnvServerAccessTest : public testing::CertificateTest {
   }
 
   std::unique_ptr<v1::EnvService::Stub> Stub(const rpc::ClientSecurityOptions& security) {
-    std::string error;
-    auto channel =
-        rpc::CreateClientChannel(server_->address(), security, grpc::ChannelArguments(), &error);
-    EXPECT_NE(channel, nullptr) << error;
-    channels_.push_back(channel);
-    return v1::EnvService::NewStub(channel);
+    auto channel = rpc::CreateClientChannel(server_->address(), security, grpc::ChannelArguments());
+    EXPECT_TRUE(channel.ok()) << channel.status();
+    if (!channel.ok()) return nullptr;
+    channels_.push_back(*channel);
+    return v1::EnvService::NewStub(*channel);
   }
 
   static void SetDeadline(grpc::ClientContext* context) {
@@ -146,16 +145,26 @@ TEST_F(EnvServerAccessTest, StartRefusesBadSecuritySettings) {
   config.security.auth_token = kToken;
   EnvServer server(config);
   const absl::Status refused = server.Start();
-  EXPECT_FALSE(refused.ok());
-  EXPECT_EQ(std::string(refused.message()).rfind("--auth-token:", 0), 0u) << refused;
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument) << refused;
+  EXPECT_EQ(std::string(refused.message()).rfind("--auth-token: a token without TLS", 0), 0u)
+      << refused;
 
   EnvServerConfig half;
   half.address = "127.0.0.1:0";
   half.security.tls_cert_file = certs_->server_pem;
   EnvServer half_server(half);
   const absl::Status half_refused = half_server.Start();
-  EXPECT_FALSE(half_refused.ok());
-  EXPECT_EQ(half_refused.message(), "--tls-key: required with --tls-cert");
+  EXPECT_EQ(half_refused, absl::InvalidArgumentError("--tls-key: required with --tls-cert"));
+
+  EnvServerConfig missing;
+  missing.address = "127.0.0.1:0";
+  missing.security.tls_cert_file = certs_->server_pem;
+  missing.security.tls_key_file = certs_->dir + "/no-such.key";
+  EnvServer missing_server(missing);
+  const absl::Status missing_refused = missing_server.Start();
+  EXPECT_EQ(missing_refused.code(), absl::StatusCode::kNotFound) << missing_refused;
+  EXPECT_EQ(missing_refused.message().rfind("--tls-key: cannot read '" + certs_->dir, 0), 0u)
+      << missing_refused;
 }
 
 }  // namespace

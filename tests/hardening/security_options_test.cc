@@ -10,7 +10,10 @@
 #include <CLI/CLI.hpp>
 #include <gtest/gtest.h>
 
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "rpc/bearer_token.h"
+#include "rpc/read_text_file.h"
 #include "rpc/client_security.h"
 #include "rpc/security_flags.h"
 #include "rpc/server_security.h"
@@ -35,45 +38,71 @@ class TempFile {
   std::string path_;
 };
 
-bool StartsWith(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
+// `status` failed with `code` and a message starting with `prefix` (the flag).
+::testing::AssertionResult FailsWith(const absl::Status& status, absl::StatusCode code,
+                                     const std::string& prefix) {
+  if (status.code() == code && status.message().rfind(prefix, 0) == 0) {
+    return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "expected " << absl::StatusCodeToString(code) << " \""
+                                       << prefix << "...\", got " << status;
+}
 
 TEST(BearerToken, FileTokenIsTrimmed) {
   TempFile file("  abcdefghijklmnop-123\n\n");
-  std::string token, error;
-  ASSERT_TRUE(LoadBearerToken("", file.path(), &token, &error)) << error;
-  EXPECT_EQ(token, "abcdefghijklmnop-123");
+  const absl::StatusOr<std::string> token = LoadBearerToken("", file.path());
+  ASSERT_TRUE(token.ok()) << token.status();
+  EXPECT_EQ(*token, "abcdefghijklmnop-123");
 }
 
 TEST(BearerToken, NoSourceMeansNoAuthentication) {
-  std::string token = "stale", error;
-  ASSERT_TRUE(LoadBearerToken("", "", &token, &error));
-  EXPECT_TRUE(token.empty());
+  const absl::StatusOr<std::string> token = LoadBearerToken("", "");
+  ASSERT_TRUE(token.ok()) << token.status();
+  EXPECT_TRUE(token->empty());
 }
 
 TEST(BearerToken, BothSourcesIsAnError) {
   TempFile file("abcdefghijklmnop");
-  std::string token, error;
-  EXPECT_FALSE(LoadBearerToken("abcdefghijklmnop", file.path(), &token, &error));
-  EXPECT_TRUE(StartsWith(error, "--auth-token-file:")) << error;
+  EXPECT_TRUE(FailsWith(LoadBearerToken("abcdefghijklmnop", file.path()).status(),
+                        absl::StatusCode::kInvalidArgument,
+                        "--auth-token-file: give either --auth-token or --auth-token-file"));
 }
 
 TEST(BearerToken, ShortOrSpacedTokensAreRejectedNamingTheFlag) {
-  std::string token, error;
-  EXPECT_FALSE(LoadBearerToken("short", "", &token, &error));
-  EXPECT_TRUE(StartsWith(error, "--auth-token: the token must be 16")) << error;
-  EXPECT_FALSE(LoadBearerToken("has a space in the middle", "", &token, &error));
-  EXPECT_TRUE(StartsWith(error, "--auth-token: character 3")) << error;
+  const absl::StatusCode invalid = absl::StatusCode::kInvalidArgument;
+  EXPECT_TRUE(FailsWith(LoadBearerToken("short", "").status(), invalid,
+                        "--auth-token: the token must be 16 to 4096 characters long, not 5"));
+  EXPECT_TRUE(FailsWith(LoadBearerToken("has a space in the middle", "").status(), invalid,
+                        "--auth-token: character 3 of the token is not visible ASCII"));
   TempFile control("abcdefgh\x01ijklmnopq");
-  EXPECT_FALSE(LoadBearerToken("", control.path(), &token, &error));
-  EXPECT_TRUE(StartsWith(error, "--auth-token-file: character 8")) << error;
-  EXPECT_FALSE(LoadBearerToken(std::string(5000, 'a'), "", &token, &error));
+  EXPECT_TRUE(FailsWith(LoadBearerToken("", control.path()).status(), invalid,
+                        "--auth-token-file: character 8"));
+  EXPECT_TRUE(FailsWith(LoadBearerToken(std::string(5000, 'a'), "").status(), invalid,
+                        "--auth-token: the token must be 16 to 4096 characters long, not 5000"));
+}
+
+TEST(BearerToken, ShapeCheckSaysWhyWithoutTheFlag) {
+  EXPECT_TRUE(CheckBearerTokenShape("abcdefghijklmnop").ok());
+  EXPECT_TRUE(FailsWith(CheckBearerTokenShape("abc"), absl::StatusCode::kInvalidArgument,
+                        "the token must be 16"));
+  EXPECT_TRUE(FailsWith(CheckBearerTokenShape("abcdefghijklmno\x7f"),
+                        absl::StatusCode::kInvalidArgument, "character 15 of the token"));
 }
 
 TEST(BearerToken, MissingFileNamesFlagAndPath) {
-  std::string token, error;
-  EXPECT_FALSE(LoadBearerToken("", "/nonexistent/aeropilot-token", &token, &error));
-  EXPECT_TRUE(StartsWith(error, "--auth-token-file: cannot read '/nonexistent/aeropilot-token'"))
-      << error;
+  EXPECT_TRUE(FailsWith(LoadBearerToken("", "/nonexistent/aeropilot-token").status(),
+                        absl::StatusCode::kNotFound,
+                        "--auth-token-file: cannot read '/nonexistent/aeropilot-token': "));
+}
+
+TEST(ReadTextFile, ReturnsTheContentsOrAnErrorNamingTheField) {
+  TempFile file("line one\nline two\n");
+  const absl::StatusOr<std::string> contents = ReadTextFile(file.path(), "--tls-ca");
+  ASSERT_TRUE(contents.ok()) << contents.status();
+  EXPECT_EQ(*contents, "line one\nline two\n");
+  EXPECT_TRUE(FailsWith(ReadTextFile("/nonexistent/ca.pem", "--tls-ca").status(),
+                        absl::StatusCode::kNotFound,
+                        "--tls-ca: cannot read '/nonexistent/ca.pem': No such file or directory"));
 }
 
 TEST(BearerToken, ConstantTimeEqualsIsEquality) {
@@ -84,23 +113,23 @@ TEST(BearerToken, ConstantTimeEqualsIsEquality) {
 }
 
 TEST(ServerSecurity, HalfAKeyPairIsAnError) {
-  std::string error;
   ServerSecurityOptions cert_only;
   cert_only.tls_cert_file = "/tmp/x.pem";
-  EXPECT_EQ(MakeServerCredentials(cert_only, "127.0.0.1:0", &error), nullptr);
-  EXPECT_EQ(error, "--tls-key: required with --tls-cert");
+  const auto cert_only_credentials = MakeServerCredentials(cert_only, "127.0.0.1:0");
+  EXPECT_EQ(cert_only_credentials.status(),
+            absl::InvalidArgumentError("--tls-key: required with --tls-cert"));
   ServerSecurityOptions key_only;
   key_only.tls_key_file = "/tmp/x.key";
-  EXPECT_EQ(MakeServerCredentials(key_only, "127.0.0.1:0", &error), nullptr);
-  EXPECT_EQ(error, "--tls-cert: required with --tls-key");
+  const auto key_only_credentials = MakeServerCredentials(key_only, "127.0.0.1:0");
+  EXPECT_EQ(key_only_credentials.status(),
+            absl::InvalidArgumentError("--tls-cert: required with --tls-key"));
 }
 
 TEST(ServerSecurity, ClientCaNeedsTls) {
   ServerSecurityOptions options;
   options.tls_client_ca_file = "/tmp/ca.pem";
-  std::string error;
-  EXPECT_EQ(MakeServerCredentials(options, "127.0.0.1:0", &error), nullptr);
-  EXPECT_TRUE(StartsWith(error, "--tls-client-ca:")) << error;
+  EXPECT_TRUE(FailsWith(MakeServerCredentials(options, "127.0.0.1:0").status(),
+                        absl::StatusCode::kInvalidArgument, "--tls-client-ca: needs --tls-cert"));
 }
 
 TEST(ServerSecurity, NonPemAndMissingFilesNameTheFlag) {
@@ -108,17 +137,30 @@ TEST(ServerSecurity, NonPemAndMissingFilesNameTheFlag) {
   ServerSecurityOptions options;
   options.tls_cert_file = garbage.path();
   options.tls_key_file = garbage.path();
-  std::string error;
-  EXPECT_EQ(MakeServerCredentials(options, "127.0.0.1:0", &error), nullptr);
-  EXPECT_TRUE(StartsWith(error, "--tls-key: '" + garbage.path() + "' is not PEM")) << error;
+  EXPECT_TRUE(FailsWith(MakeServerCredentials(options, "127.0.0.1:0").status(),
+                        absl::StatusCode::kInvalidArgument,
+                        "--tls-key: '" + garbage.path() + "' is not PEM (no '-----BEGIN' line)"));
   options.tls_key_file = "/nonexistent/key.pem";
-  EXPECT_EQ(MakeServerCredentials(options, "127.0.0.1:0", &error), nullptr);
-  EXPECT_TRUE(StartsWith(error, "--tls-key: cannot read")) << error;
+  EXPECT_TRUE(FailsWith(MakeServerCredentials(options, "127.0.0.1:0").status(),
+                        absl::StatusCode::kNotFound,
+                        "--tls-key: cannot read '/nonexistent/key.pem': "));
+}
+
+TEST(ServerSecurity, TokenWithoutTlsOffLoopbackIsRefused) {
+  ServerSecurityOptions options;
+  options.auth_token = "abcdefghijklmnopqrstu";
+  EXPECT_TRUE(FailsWith(MakeServerCredentials(options, "0.0.0.0:50051").status(),
+                        absl::StatusCode::kInvalidArgument,
+                        "--auth-token: a token without TLS would cross the network"));
+  const auto local = MakeServerCredentials(options, "127.0.0.1:0");
+  ASSERT_TRUE(local.ok()) << local.status();
+  EXPECT_NE(*local, nullptr);
 }
 
 TEST(ServerSecurity, PlaintextWithoutTokenIsInsecureCredentials) {
-  std::string error;
-  EXPECT_NE(MakeServerCredentials({}, "0.0.0.0:50051", &error), nullptr) << error;
+  const auto credentials = MakeServerCredentials({}, "0.0.0.0:50051");
+  ASSERT_TRUE(credentials.ok()) << credentials.status();
+  EXPECT_NE(*credentials, nullptr);
 }
 
 TEST(ServerSecurity, DescriptionNeverContainsTheSecret) {
@@ -145,26 +187,35 @@ TEST(LoopbackAddress, RecognisesLoopbackForms) {
 }
 
 TEST(ClientSecurity, SettingErrorsNameTheFlag) {
-  std::string error;
+  const absl::StatusCode invalid = absl::StatusCode::kInvalidArgument;
   ClientSecurityOptions half;
   half.tls_cert_file = "/tmp/c.pem";
-  EXPECT_EQ(CreateClientChannel("127.0.0.1:1", half, {}, &error), nullptr);
-  EXPECT_EQ(error, "--tls-key: required with --tls-cert");
+  EXPECT_EQ(CreateClientChannel("127.0.0.1:1", half, {}).status(),
+            absl::InvalidArgumentError("--tls-key: required with --tls-cert"));
 
   ClientSecurityOptions name_only;
   name_only.tls_server_name = "localhost";
-  EXPECT_EQ(CreateClientChannel("127.0.0.1:1", name_only, {}, &error), nullptr);
-  EXPECT_TRUE(StartsWith(error, "--tls-server-name:")) << error;
+  EXPECT_TRUE(FailsWith(CreateClientChannel("127.0.0.1:1", name_only, {}).status(), invalid,
+                        "--tls-server-name: only meaningful with TLS"));
 
   ClientSecurityOptions missing_ca;
   missing_ca.tls_ca_file = "/nonexistent/ca.pem";
-  EXPECT_EQ(CreateClientChannel("127.0.0.1:1", missing_ca, {}, &error), nullptr);
-  EXPECT_TRUE(StartsWith(error, "--tls-ca: cannot read")) << error;
+  EXPECT_TRUE(FailsWith(CreateClientChannel("127.0.0.1:1", missing_ca, {}).status(),
+                        absl::StatusCode::kNotFound,
+                        "--tls-ca: cannot read '/nonexistent/ca.pem': "));
 
   ClientSecurityOptions bad_token;
   bad_token.auth_token = "x";
-  EXPECT_EQ(CreateClientChannel("127.0.0.1:1", bad_token, {}, &error), nullptr);
-  EXPECT_TRUE(StartsWith(error, "--auth-token:")) << error;
+  EXPECT_TRUE(FailsWith(CreateClientChannel("127.0.0.1:1", bad_token, {}).status(), invalid,
+                        "--auth-token: the token must be 16"));
+}
+
+TEST(ClientSecurity, GoodSettingsGiveAChannel) {
+  ClientSecurityOptions token_only;
+  token_only.auth_token = "abcdefghijklmnopqrstu";
+  const auto channel = CreateClientChannel("127.0.0.1:1", token_only, {});
+  ASSERT_TRUE(channel.ok()) << channel.status();
+  EXPECT_NE(*channel, nullptr);
 }
 
 TEST(SecurityFlags, ServerFlagsFillTheOptions) {

@@ -29,19 +29,20 @@ class TrainerAccessTest : public testing::CertificateTest {
     ASSERT_TRUE(started.ok()) << started;
   }
 
-  // One Reset over a fresh session; false with the session's error.
-  bool ResetOne(const rpc::ClientSecurityOptions& security, std::string* error) {
+  // One Reset over a fresh session: the session's error, or INTERNAL if the
+  // reply does not hold the one episode asked for.
+  absl::Status ResetOne(const rpc::ClientSecurityOptions& security) {
     EnvSession session(server_->address(), security);
-    if (absl::Status s = session.Open(std::chrono::seconds(3)); !s.ok()) {
-      *error = std::string(s.message());
-      return false;
-    }
+    if (absl::Status s = session.Open(std::chrono::seconds(3)); !s.ok()) return s;
     v1::SessionRequest request;
     request.mutable_reset()->add_episodes();
     v1::SessionResponse response;
-    const absl::Status s = session.Call(&request, &response);
-    *error = std::string(s.message());
-    return s.ok() && response.reset().episodes_size() == 1;
+    if (absl::Status s = session.Call(&request, &response); !s.ok()) return s;
+    if (response.reset().episodes_size() != 1) {
+      return absl::InternalError("Reset answered " +
+                                 std::to_string(response.reset().episodes_size()) + " episodes");
+    }
+    return absl::OkStatus();
   }
 
   std::unique_ptr<env::EnvServer> server_;
@@ -50,24 +51,26 @@ class TrainerAccessTest : public testing::CertificateTest {
 TEST_F(TrainerAccessTest, TlsAndTokenReachTheServer) {
   rpc::ClientSecurityOptions security = TlsClient();
   security.auth_token = kToken;
-  std::string error;
-  EXPECT_TRUE(ResetOne(security, &error)) << error;
+  const absl::Status reset = ResetOne(security);
+  EXPECT_TRUE(reset.ok()) << reset;
 }
 
 TEST_F(TrainerAccessTest, MissingTokenFailsWithUnauthenticated) {
   rpc::ClientSecurityOptions security = TlsClient();
-  std::string error;
-  EXPECT_FALSE(ResetOne(security, &error));
-  EXPECT_NE(error.find("authorization"), std::string::npos) << "[" << error << "]";
+  const absl::Status reset = ResetOne(security);
+  // The server ends the stream with UNAUTHENTICATED; EnvSession reports a
+  // stream the server closed as UNAVAILABLE, quoting the server's reason.
+  EXPECT_EQ(reset.code(), absl::StatusCode::kUnavailable) << reset;
+  EXPECT_NE(reset.message().find("authorization: missing"), std::string::npos) << reset;
   EXPECT_EQ(server_->core().live_episodes(), 0u);
 }
 
 TEST_F(TrainerAccessTest, PlaintextTrainerCannotConnectToTlsServer) {
   rpc::ClientSecurityOptions security;
   security.auth_token = kToken;
-  std::string error;
-  EXPECT_FALSE(ResetOne(security, &error));
-  EXPECT_FALSE(error.empty());
+  const absl::Status reset = ResetOne(security);
+  EXPECT_EQ(reset.code(), absl::StatusCode::kUnavailable) << reset;
+  EXPECT_FALSE(reset.message().empty());
 }
 
 TEST_F(TrainerAccessTest, BadSettingsAreReportedByOpen) {
@@ -75,8 +78,14 @@ TEST_F(TrainerAccessTest, BadSettingsAreReportedByOpen) {
   security.tls_ca_file = "/nonexistent/ca.pem";
   EnvSession session(server_->address(), security);
   const absl::Status s = session.Open(std::chrono::seconds(1));
-  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(s.message().rfind("--tls-ca: cannot read", 0), 0u) << s;
+  EXPECT_EQ(s.code(), absl::StatusCode::kNotFound) << s;
+  EXPECT_EQ(s.message().rfind("--tls-ca: cannot read '/nonexistent/ca.pem': ", 0), 0u) << s;
+
+  rpc::ClientSecurityOptions half;
+  half.tls_cert_file = "/tmp/c.pem";
+  EnvSession half_session(server_->address(), half);
+  EXPECT_EQ(half_session.Open(std::chrono::seconds(1)),
+            absl::InvalidArgumentError("--tls-key: required with --tls-cert"));
 }
 
 }  // namespace
