@@ -6,7 +6,7 @@ if(TARGET aeropilot_proto)
             ${CMAKE_CURRENT_LIST_DIR}/load_client.cc
             ${CMAKE_CURRENT_LIST_DIR}/load_server_process.cc
     LIBS aeropilot_proto aeropilot_rpc gRPC::grpc++ CLI11::CLI11
-         nlohmann_json::nlohmann_json)
+         nlohmann_json::nlohmann_json absl::status absl::statusor)
   target_include_directories(aeropilot-load-env PRIVATE ${PROJECT_SOURCE_DIR})
   if(TARGET aeropilot-env-server)
     add_dependencies(aeropilot-load-env aeropilot-env-server)

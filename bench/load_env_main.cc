@@ -135,9 +135,10 @@ int main(int argc, char** argv) {
   std::vector<std::string> server_args = {"--address", "127.0.0.1:0", "--log-level", "warn"};
   server_args.insert(server_args.end(), s.server_args.begin(), s.server_args.end());
   ServerProcess server;
-  std::string error;
-  if (!server.Start(s.server_bin, server_args, s.server_log, std::chrono::seconds(30), &error)) {
-    std::cerr << error << "\n";
+  if (const absl::Status started =
+          server.Start(s.server_bin, server_args, s.server_log, std::chrono::seconds(30));
+      !started.ok()) {
+    std::cerr << started.message() << "\n";
     return 1;
   }
   const auto log = [](const std::string& line) { std::cerr << "[load] " << line << std::endl; };

@@ -28,14 +28,10 @@ ServerProcess::~ServerProcess() {
   if (stdout_fd_ >= 0) close(stdout_fd_);
 }
 
-bool ServerProcess::Start(const std::string& binary, const std::vector<std::string>& args,
-                          const std::string& log_path, std::chrono::seconds timeout,
-                          std::string* error) {
+absl::Status ServerProcess::Start(const std::string& binary, const std::vector<std::string>& args,
+                                  const std::string& log_path, std::chrono::seconds timeout) {
   int out[2];
-  if (pipe(out) != 0) {
-    *error = std::string("pipe: ") + std::strerror(errno);
-    return false;
-  }
+  if (pipe(out) != 0) return absl::InternalError(std::string("pipe: ") + std::strerror(errno));
   std::vector<std::string> argv_storage = {binary};
   argv_storage.insert(argv_storage.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -44,10 +40,7 @@ bool ServerProcess::Start(const std::string& binary, const std::vector<std::stri
 
   const pid_t parent = getpid();
   pid_ = fork();
-  if (pid_ < 0) {
-    *error = std::string("fork: ") + std::strerror(errno);
-    return false;
-  }
+  if (pid_ < 0) return absl::InternalError(std::string("fork: ") + std::strerror(errno));
   if (pid_ == 0) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (getppid() != parent) _exit(127);  // the driver died before prctl
@@ -75,13 +68,13 @@ bool ServerProcess::Start(const std::string& binary, const std::vector<std::stri
     const size_t eol = at == std::string::npos ? at : seen.find('\n', at);
     if (eol != std::string::npos) {
       address_ = seen.substr(at + std::strlen(kListening), eol - at - std::strlen(kListening));
-      return true;
+      return absl::OkStatus();
     }
   }
-  *error = "the server did not print '" + std::string(kListening) + "HOST:PORT' within " +
-           std::to_string(timeout.count()) + " s (log: " + log_path + ")";
   Stop(std::chrono::seconds(1));
-  return false;
+  return absl::DeadlineExceededError("the server did not print '" + std::string(kListening) +
+                                     "HOST:PORT' within " + std::to_string(timeout.count()) +
+                                     " s (log: " + log_path + ")");
 }
 
 int ServerProcess::Stop(std::chrono::seconds grace) {

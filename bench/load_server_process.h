@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
+
 namespace aeropilot::bench {
 
 class ServerProcess {
@@ -20,9 +22,11 @@ class ServerProcess {
   ServerProcess& operator=(const ServerProcess&) = delete;
 
   // Runs `binary args...` with stderr to `log_path` and waits up to `timeout`
-  // for its "listening on" line. On failure returns false with `error` set.
-  bool Start(const std::string& binary, const std::vector<std::string>& args,
-             const std::string& log_path, std::chrono::seconds timeout, std::string* error);
+  // for its "listening on" line. INTERNAL when the process cannot be made
+  // (pipe, fork), DEADLINE_EXCEEDED (the server then stopped) when the line
+  // does not come in time or the server exits first.
+  absl::Status Start(const std::string& binary, const std::vector<std::string>& args,
+                     const std::string& log_path, std::chrono::seconds timeout);
 
   const std::string& address() const { return address_; }
   pid_t pid() const { return pid_; }
