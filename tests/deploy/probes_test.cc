@@ -179,9 +179,10 @@ std::string Port(const std::string& address) { return address.substr(address.rfi
 class ProbeBinariesTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    certs_ = new aeropilot::testing::TestCertificates;
-    std::string error;
-    ASSERT_TRUE(aeropilot::testing::MakeTestCertificates(certs_, &error)) << error;
+    absl::StatusOr<aeropilot::testing::TestCertificates> made =
+        aeropilot::testing::MakeTestCertificates();
+    ASSERT_TRUE(made.ok()) << made.status();
+    certs_ = new aeropilot::testing::TestCertificates(*std::move(made));
     token_file_ = new std::string(certs_->dir + "/token");
     std::ofstream(*token_file_) << kToken << "\n";
     wrong_token_file_ = new std::string(certs_->dir + "/wrong-token");
@@ -220,7 +221,7 @@ class ProbeBinariesTest : public ::testing::Test {
     delete env_;
     delete plain_env_;
     delete mtls_env_;
-    aeropilot::testing::RemoveTestCertificates(*certs_);
+    if (certs_ != nullptr) aeropilot::testing::RemoveTestCertificates(*certs_);
     delete certs_;
     delete token_file_;
     delete wrong_token_file_;

@@ -17,11 +17,12 @@ namespace aeropilot::testing {
 class CertificateTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    certs_ = new TestCertificates;
-    std::string error;
-    ASSERT_TRUE(MakeTestCertificates(certs_, &error)) << error;
+    absl::StatusOr<TestCertificates> made = MakeTestCertificates();
+    ASSERT_TRUE(made.ok()) << made.status();
+    certs_ = new TestCertificates(*std::move(made));
   }
   static void TearDownTestSuite() {
+    if (certs_ == nullptr) return;
     RemoveTestCertificates(*certs_);
     delete certs_;
     certs_ = nullptr;

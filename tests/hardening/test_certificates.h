@@ -6,6 +6,8 @@
 
 #include <string>
 
+#include "absl/status/statusor.h"
+
 namespace aeropilot::testing {
 
 struct TestCertificates {
@@ -14,9 +16,10 @@ struct TestCertificates {
   std::string rogue_ca_pem, rogue_client_pem, rogue_client_key;
 };
 
-// Creates the files in a fresh temporary directory; on failure returns false
-// with `error` holding the failing command and its output.
-bool MakeTestCertificates(TestCertificates* out, std::string* error);
+// Creates the files in a fresh temporary directory. INTERNAL when a step
+// fails, its message the failing command and its output (the directory made
+// so far is removed).
+absl::StatusOr<TestCertificates> MakeTestCertificates();
 
 // Removes the directory made by MakeTestCertificates.
 void RemoveTestCertificates(const TestCertificates& certs);
