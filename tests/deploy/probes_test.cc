@@ -81,19 +81,27 @@ TEST(Probes, NobodyListeningFailsWithinTheDeadline) {
 }
 
 TEST(Probes, ResolvesNumericAddressesAndNames) {
-  std::string error;
-  EXPECT_EQ(ResolveAddresses("127.0.0.1", 50051, &error),
-            std::vector<std::string>{"127.0.0.1:50051"});
-  EXPECT_EQ(ResolveAddresses("::1", 7, &error), std::vector<std::string>{"[::1]:7"});
-  const auto local = ResolveAddresses("localhost", 80, &error);
-  ASSERT_FALSE(local.empty()) << error;
-  for (const auto& a : local) EXPECT_TRUE(a == "127.0.0.1:80" || a == "[::1]:80") << a;
+  const auto numeric = ResolveAddresses("127.0.0.1", 50051);
+  ASSERT_TRUE(numeric.ok()) << numeric.status();
+  EXPECT_EQ(*numeric, std::vector<std::string>{"127.0.0.1:50051"});
+  const auto v6 = ResolveAddresses("::1", 7);
+  ASSERT_TRUE(v6.ok()) << v6.status();
+  EXPECT_EQ(*v6, std::vector<std::string>{"[::1]:7"});
+  const auto local = ResolveAddresses("localhost", 80);
+  ASSERT_TRUE(local.ok()) << local.status();
+  ASSERT_FALSE(local->empty());
+  for (const auto& a : *local) EXPECT_TRUE(a == "127.0.0.1:80" || a == "[::1]:80") << a;
 }
 
 TEST(Probes, UnresolvableNameIsAnErrorNamingIt) {
-  std::string error;
-  EXPECT_TRUE(ResolveAddresses("no-such-host.invalid", 50051, &error).empty());
-  EXPECT_NE(error.find("no-such-host.invalid"), std::string::npos) << error;
+  const auto resolved = ResolveAddresses("no-such-host.invalid", 50051);
+  ASSERT_FALSE(resolved.ok());
+  // NOT_FOUND from a resolver that answers; UNAVAILABLE (EAI_AGAIN) where
+  // DNS itself cannot be reached, as in a sandbox without network.
+  EXPECT_TRUE(absl::IsNotFound(resolved.status()) || absl::IsUnavailable(resolved.status()))
+      << resolved.status();
+  EXPECT_EQ(resolved.status().message().rfind("no-such-host.invalid: ", 0), 0u)
+      << resolved.status();
 }
 
 // ---------------------------------------------------------------------------
@@ -171,9 +179,10 @@ std::string Port(const std::string& address) { return address.substr(address.rfi
 class ProbeBinariesTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    certs_ = new aeropilot::testing::TestCertificates;
-    std::string error;
-    ASSERT_TRUE(aeropilot::testing::MakeTestCertificates(certs_, &error)) << error;
+    absl::StatusOr<aeropilot::testing::TestCertificates> made =
+        aeropilot::testing::MakeTestCertificates();
+    ASSERT_TRUE(made.ok()) << made.status();
+    certs_ = new aeropilot::testing::TestCertificates(*std::move(made));
     token_file_ = new std::string(certs_->dir + "/token");
     std::ofstream(*token_file_) << kToken << "\n";
     wrong_token_file_ = new std::string(certs_->dir + "/wrong-token");
@@ -194,11 +203,11 @@ class ProbeBinariesTest : public ::testing::Test {
     options.baseline = aeropilot::eval::LoadBaselinePolicy(
         std::string(AEROPILOT_SOURCE_DIR) + "/server/eval/data/baseline_gains.csv").value();
     eval_service_ = new aeropilot::eval::EvalServiceImpl(options);
-    auto credentials = aeropilot::rpc::MakeServerCredentials(tls_token, "127.0.0.1:0", &error);
-    ASSERT_NE(credentials, nullptr) << error;
+    auto credentials = aeropilot::rpc::MakeServerCredentials(tls_token, "127.0.0.1:0");
+    ASSERT_TRUE(credentials.ok()) << credentials.status();
     grpc::ServerBuilder builder;
     int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", credentials, &port);
+    builder.AddListeningPort("127.0.0.1:0", *credentials, &port);
     builder.RegisterService(eval_service_);
     eval_server_ = builder.BuildAndStart().release();
     ASSERT_NE(port, 0);
@@ -212,7 +221,7 @@ class ProbeBinariesTest : public ::testing::Test {
     delete env_;
     delete plain_env_;
     delete mtls_env_;
-    aeropilot::testing::RemoveTestCertificates(*certs_);
+    if (certs_ != nullptr) aeropilot::testing::RemoveTestCertificates(*certs_);
     delete certs_;
     delete token_file_;
     delete wrong_token_file_;
