@@ -37,10 +37,12 @@ fi
 # The project's Python: a venv at .venv (CMake's AEROPILOT_PYTHON) made from
 # Debian's /usr/bin/python3, which python3-venv above guarantees on any Debian 12
 # machine (a pyenv python3 first on PATH is a property of one image, not of
-# Debian). It sees Debian's site packages for one reason: python3-grpcio 1.51
-# steps faster than PyPI's current grpcio (bench/python_grpc_compare.py,
-# docs/benchmarks.md "Python client"); everything else the package and its
-# test, plot and docs extras need comes from PyPI. The package is built
+# Debian). It sees Debian's site packages (numpy; python3-torch for the SB3
+# route), but its grpcio is PyPI's: dm-env-rpc's generated code refuses
+# grpcio < 1.70 at import (the test extra pins that floor), although Debian's
+# 1.51 steps faster (docs/benchmarks.md "Python client", docs/python.md).
+# Everything else the package and its test, plot and docs extras need comes
+# from PyPI. The package is built
 # without build isolation: its stubs then come from the system protoc and
 # grpc_python_plugin (setup.py), and no grpcio-tools (which would pull PyPI's
 # grpcio over Debian's) enters the venv. The CMake build reinstalls the

@@ -132,8 +132,15 @@ TEST(DmEnvRpcSpecs, FromTheSimSpaces) {
       EXPECT_EQ(s.min().doubles().array(0), actions[i].low);
       EXPECT_EQ(s.max().doubles().array(0), actions[i].high);
     }
-    EXPECT_EQ(specs.observations().at(observations.size() + 1).name(), "reward");
-    EXPECT_FALSE(specs.observations().at(1).has_min());  // unbounded
+    for (size_t i = 0; i < observations.size(); ++i) {
+      const auto& s = specs.observations().at(i + 1);
+      EXPECT_EQ(s.name(), observations[i].name);
+      EXPECT_EQ(s.min().doubles().array(0), observations[i].low);
+      EXPECT_EQ(s.max().doubles().array(0), observations[i].high);
+    }
+    const auto& reward = specs.observations().at(observations.size() + 1);
+    EXPECT_EQ(reward.name(), "reward");
+    EXPECT_FALSE(reward.has_min());  // unbounded
   }
 }
 

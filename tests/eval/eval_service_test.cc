@@ -479,14 +479,18 @@ v1::EvaluateRequest ProjectStarts(const v1::Policy& policy, int count) {
 // 7a3a9c5) on the same starts, through an env server:
 //   aeropilot-policy-eval --target ENV --policy docs/data/policies/<file> (or --gains ...)
 TEST_F(EvalServiceTest, ProjectStartsScoreAsTheRemovedPolicyEvaluatorDid) {
-  // Constant gains: the same numbers to the last bit.
+  // Constant gains: the same numbers to the last bits. They were measured
+  // with the build of that time (-march=native, the compiler's default
+  // contraction); the project's fixed level (x86-64-v3, -ffp-contract=off)
+  // rounds a few operations differently, so equal within 1e-12 relative.
+  auto same = [](double a, double b) { return std::abs(a - b) <= 1e-12 * std::abs(b); };
   v1::EvaluateResponse gains;
   ASSERT_TRUE(Evaluate(ProjectStarts(Gains(1.2, 0.01, 5, -0.25), 200), &gains).ok());
   const auto& g = gains.result();
-  EXPECT_EQ(g.summary().median_return(), -17.437666512747235);
-  EXPECT_EQ(g.episodes(0).metrics().episode_return(), -15.003559143397075);
-  EXPECT_EQ(g.episodes(3).metrics().episode_return(), -61.94456816631078);
-  EXPECT_EQ(g.episodes(22).metrics().episode_return(), -135.1400959561479);
+  EXPECT_PRED2(same, g.summary().median_return(), -17.437666512747235);
+  EXPECT_PRED2(same, g.episodes(0).metrics().episode_return(), -15.003559143397075);
+  EXPECT_PRED2(same, g.episodes(3).metrics().episode_return(), -61.94456816631078);
+  EXPECT_PRED2(same, g.episodes(22).metrics().episode_return(), -135.1400959561479);
 
   // Checkpoints: the actor's float32 forward pass runs on one observation
   // here and on a batch of episodes there, which rounds differently

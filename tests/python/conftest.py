@@ -20,6 +20,8 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 
 BIN_DIR = pathlib.Path(os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
 SERVER = BIN_DIR / "aeropilot-env-server"
+EVAL_SERVER = BIN_DIR / "aeropilot-eval-server"
+EVALUATE = BIN_DIR / "aeropilot-evaluate"
 REFERENCE_DIR = pathlib.Path(os.environ.get("AEROPILOT_REFERENCE_DIR",
                                             REPO / "tests" / "data" / "reference"))
 _LISTENING = re.compile(r"listening on (\S+):(\d+)")
@@ -99,3 +101,27 @@ def env(request, target):
     """An AirframeEnv over each transport."""
     with aeropilot.AirframeEnv(target, transport=request.param) as e:
         yield e
+
+
+@pytest.fixture(scope="module")
+def eval_server():
+    if not EVAL_SERVER.exists():
+        pytest.skip(f"{EVAL_SERVER} not built (set AEROPILOT_BIN_DIR to the directory holding it)")
+    proc = subprocess.Popen([str(EVAL_SERVER), "--address", "127.0.0.1:0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    found, target, output = threading.Event(), [], []
+
+    def read():
+        for line in proc.stdout:
+            output.append(line)
+            m = _LISTENING.search(line)
+            if m and not target:
+                target.append(f"{m.group(1)}:{m.group(2)}")
+                found.set()
+        found.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    assert found.wait(20) and target, "eval server did not start:\n" + "".join(output)
+    yield target[0]
+    proc.terminate()
+    assert proc.wait(timeout=15) == 0, "eval server did not exit cleanly:\n" + "".join(output)

@@ -10,35 +10,11 @@ import threading
 
 import pytest
 
+from conftest import eval_server  # noqa: F401 (a fixture)
+
 REPO = pathlib.Path(__file__).resolve().parents[2]
 BIN_DIR = pathlib.Path(os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
-EVAL_SERVER = BIN_DIR / "aeropilot-eval-server"
 EVALUATE = BIN_DIR / "aeropilot-evaluate"
-_LISTENING = re.compile(r"listening on (\S+):(\d+)")
-
-
-@pytest.fixture(scope="module")
-def eval_server():
-    if not EVAL_SERVER.exists():
-        pytest.skip(f"{EVAL_SERVER} not built (set AEROPILOT_BIN_DIR to the directory holding it)")
-    proc = subprocess.Popen([str(EVAL_SERVER), "--address", "127.0.0.1:0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    found, target, output = threading.Event(), [], []
-
-    def read():
-        for line in proc.stdout:
-            output.append(line)
-            m = _LISTENING.search(line)
-            if m and not target:
-                target.append(f"{m.group(1)}:{m.group(2)}")
-                found.set()
-        found.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    assert found.wait(20) and target, "eval server did not start:\n" + "".join(output)
-    yield target[0]
-    proc.terminate()
-    assert proc.wait(timeout=15) == 0, "eval server did not exit cleanly:\n" + "".join(output)
 
 
 def run_cli(*args):
@@ -118,7 +94,8 @@ def test_server_errors_reach_the_user(eval_server, tmp_path):
 
 def test_the_cpp_client_flies_the_projects_evaluation_starts(eval_server, tmp_path):
     """aeropilot-evaluate: starts with env seeds --seed + i and the trainer's divergence
-    rule; the first start's return is the removed aeropilot-policy-eval's, to the bit."""
+    rule; the first start's return is the removed aeropilot-policy-eval's (measured with the
+    build of that time, -march=native: equal here to 1e-12 relative at the fixed x86-64-v3)."""
     if not EVALUATE.exists():
         pytest.skip(f"{EVALUATE} not built")
     out = tmp_path / "eval.json"
@@ -128,7 +105,7 @@ def test_the_cpp_client_flies_the_projects_evaluation_starts(eval_server, tmp_pa
     assert r.returncode == 0, r.stderr
     rep = json.loads(out.read_text())
     assert [e["seed"] for e in rep["per_episode"]] == [1000000, 1000001, 1000002, 1000003]
-    assert rep["per_episode"][0]["return"] == -15.003559143397075
+    assert rep["per_episode"][0]["return"] == pytest.approx(-15.003559143397075, rel=1e-12, abs=0)
     assert rep["decision_interval"] == 1
     assert rep["divergence"] == {"alpha_limit_deg": 60.0, "reward_floor": -10.0,
                                  "diverged_step_reward": -10.0}

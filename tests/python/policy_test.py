@@ -1,6 +1,6 @@
 """aeropilot.Policy: the numpy forward pass of docs/checkpoint-format.md, its
 rejection of malformed checkpoints, and agreement with the C++ Policy
-(aeropilot-policy-eval flying the same checkpoint through the same server)."""
+(the eval service flying the same checkpoint: aeropilot-evaluate)."""
 import json
 import math
 import struct
@@ -12,9 +12,7 @@ import pytest
 import aeropilot
 from aeropilot import checkpoint
 
-from conftest import BIN_DIR
-
-POLICY_EVAL = BIN_DIR / "aeropilot-policy-eval"
+from conftest import EVALUATE, eval_server  # noqa: F401 (a fixture)
 # Sign-aware linear map of the default recipe (docs/checkpoint-format.md).
 GAINS_MAP = [{"name": "K_DC", "low": 0.0, "high": 3.0, "scale": "linear"},
              {"name": "K_A", "low": 0.0, "high": 0.05, "scale": "linear"},
@@ -116,34 +114,35 @@ def test_malformed_checkpoints_are_rejected_with_the_reason():
         policy.act([1.0, 2.0])
 
 
-def test_python_policy_flies_like_the_cpp_policy(target, tmp_path):
-    if not POLICY_EVAL.exists():
-        pytest.skip(f"{POLICY_EVAL} not built")
+def test_python_policy_flies_like_the_cpp_policy(target, eval_server, tmp_path):
+    """The numpy actor flown through the env server scores what the C++ Policy
+    scores in the eval service on the same starts (same options: the eval
+    client's divergence rule, which a stable policy never triggers)."""
     layers, weights, biases = near_nominal_policy(seed=3)
     path = tmp_path / "actor.apck"
     path.write_bytes(policy_bytes(layers, weights, biases))
     report_path = tmp_path / "eval.json"
-    done = subprocess.run([str(POLICY_EVAL), "--target", target, "--policy", str(path),
-                           "--count", "3", "--seed", "500", "--out", str(report_path)],
+    done = subprocess.run([str(EVALUATE), "--address", eval_server, "--checkpoint", str(path),
+                           "--count", "3", "--seed", "500", "--episodes", "--out", str(report_path)],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     report = json.loads(report_path.read_text())
+    assert report["decision_interval"] == 1
     policy = aeropilot.Policy.load(path)
     with aeropilot.AirframeEnv(target) as env:
-        for episode in report["episodes"]:
-            assert episode["stable"] and episode["steps"] == 200
+        assert len(report["per_episode"]) == 3
+        for episode in report["per_episode"]:
             obs, _ = env.reset(seed=episode["seed"])
-            total, gain_sum, truncated = 0.0, np.zeros(4), False
+            total, actions, truncated = 0.0, [], False
             while not truncated:
                 action = policy.act(obs)
-                gain_sum += action
+                actions.append(action)
                 obs, reward, terminated, truncated, _ = env.step(action)
                 assert not terminated
                 total += reward
-            np.testing.assert_allclose(gain_sum / 200, episode["mean_gains"], rtol=1e-5)
-            assert total == pytest.approx(episode["return"], rel=1e-4)
+            assert total == pytest.approx(episode["return"], rel=1e-5)
             # The state-dependent gains really vary (not a constant in disguise).
-            assert not np.allclose(policy.act(obs), episode["mean_gains"], rtol=1e-6)
+            assert np.ptp(np.array(actions), axis=0).max() > 1e-6
 
 
 def versioned(format_version=None, decision_interval=None):
