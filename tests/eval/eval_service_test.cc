@@ -445,8 +445,8 @@ TEST_F(EvalServiceTest, TheCheckpointsDecisionIntervalHoldsTheGainsUnlessTheRequ
 }
 
 TEST_F(EvalServiceTest, AVersionOneCheckpointRunsAtIntervalOne) {
-  for (const char* path : {"/tests/data/checkpoints/v1_gains_actor.apck",
-                           "/docs/data/policies/aeropilot_seed1_final_actor.apck"}) {
+  // The default recipe's seed-1 actor as committed before format version 2.
+  for (const char* path : {"/tests/data/checkpoints/v1_gains_actor.apck"}) {
     v1::EvaluateRequest req;
     req.mutable_policy()->set_checkpoint(ReadFile(std::string(AEROPILOT_SOURCE_DIR) + path));
     req.set_count(1);
@@ -498,7 +498,7 @@ TEST_F(EvalServiceTest, ProjectStartsScoreAsTheRemovedPolicyEvaluatorDid) {
   auto near = [](double a, double b) { return std::abs(a - b) <= 1e-6 * std::abs(b); };
   v1::Policy actor;
   actor.set_checkpoint(ReadFile(std::string(AEROPILOT_SOURCE_DIR) +
-                                "/docs/data/policies/aeropilot_seed1_final_actor.apck"));
+                                "/tests/data/checkpoints/v1_gains_actor.apck"));
   v1::EvaluateResponse learned;
   ASSERT_TRUE(Evaluate(ProjectStarts(actor, 200), &learned).ok());
   const auto& l = learned.result();

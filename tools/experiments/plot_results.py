@@ -213,7 +213,19 @@ def main(argv):
             "low_q_corner_median_gain": float(np.median(gain[(m0 < 2.5) & (h0 > 11500)])),
             "rest_median_gain": float(np.median(gain[~((m0 < 2.5) & (h0 > 11500))]))}
     if summary_path:
-        summary_path.write_text(json.dumps({"table": table, "runs": numbers}, indent=1, default=float) + "\n")
+        # Strict JSON: a number that does not exist (NaN, inf) is null.
+        def strict(x):
+            if isinstance(x, dict):
+                return {k: strict(v) for k, v in x.items()}
+            if isinstance(x, (list, tuple)):
+                return [strict(v) for v in x]
+            if isinstance(x, (float, np.floating)):
+                return float(x) if np.isfinite(x) else None
+            if isinstance(x, np.integer):
+                return int(x)
+            return x
+        summary_path.write_text(json.dumps({"table": strict(table), "runs": strict(numbers)}, indent=1,
+                                           allow_nan=False) + "\n")
     for m in made:
         print(m, file=sys.stderr)
 
