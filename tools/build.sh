@@ -8,5 +8,7 @@ JOBS=${JOBS:-$(nproc)}
 # cheap: a second build tree, a CI run after a session, the sanitizer tree.
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+# Paths inside the checkout hash as relative ones: another clone hits the cache.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" "$@" >/dev/null
 cmake --build "$BUILD_DIR" -j"$JOBS"

@@ -21,6 +21,7 @@ jobs="${JOBS:-$(nproc)}"
 
 compilers=()
 command -v ccache >/dev/null && compilers+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"  # another clone hits the cache
 [[ -n "${AEROPILOT_CC:-}" ]] && compilers+=("-DCMAKE_C_COMPILER=${AEROPILOT_CC}")
 [[ -n "${AEROPILOT_CXX:-}" ]] && compilers+=("-DCMAKE_CXX_COMPILER=${AEROPILOT_CXX}")
 
