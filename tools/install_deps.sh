@@ -37,10 +37,12 @@ fi
 # The project's Python: a venv at .venv (CMake's AEROPILOT_PYTHON) made from
 # Debian's /usr/bin/python3, which python3-venv above guarantees on any Debian 12
 # machine (a pyenv python3 first on PATH is a property of one image, not of
-# Debian). It sees Debian's site packages (numpy; python3-torch for the SB3
-# route), but its grpcio is PyPI's: dm-env-rpc's generated code refuses
-# grpcio < 1.70 at import (the test extra pins that floor), although Debian's
-# 1.51 steps faster (docs/benchmarks.md "Python client", docs/python.md).
+# Debian). It sees Debian's site packages for grpcio: python3-grpcio 1.51
+# steps faster than PyPI's current grpcio (bench/python_grpc_compare.py,
+# docs/benchmarks.md "Python client"). DeepMind's dm-env-rpc client refuses
+# grpcio < 1.70 at import, so its compliance suite (tests/python/
+# dm_env_rpc_test.py) runs with PyPI's grpcio from the side folder
+# .venv/grpcio-pypi on its PYTHONPATH (tests/python/CMakeLists.txt).
 # Everything else the package and its test, plot and docs extras need comes
 # from PyPI. The package is built
 # without build isolation: its stubs then come from the system protoc and
@@ -62,6 +64,8 @@ python_venv() {
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation \
     "./client/python[test,plots,docs]"
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-deps \
+    --target "$venv/grpcio-pypi" "grpcio>=1.70"
   echo "$want" >"$stamp"
   echo "install_deps: $venv ready in $((SECONDS - start)) s ($("$venv/bin/python" -c \
     'import grpc, google.protobuf as p, gymnasium as g; print(f"grpcio {grpc.__version__}, protobuf {p.__version__}, gymnasium {g.__version__}")'))"
