@@ -120,6 +120,13 @@ TEST(KillResume, SigkillAtRandomMomentsThenResumeCompletesTheRun) {
     const pid_t pid = StartTrainer(round == 0 ? FreshRunArgs(server->address(), dir)
                                               : ResumeArgs(server->address(), dir));
     ASSERT_GT(pid, 0);
+    if (round == 0) {
+      // The resumes read the run's config.yaml, which a run writes once it has
+      // the server's contract: the first kill comes after that (on a loaded
+      // machine start-up alone can take longer than the shortest delays).
+      for (int i = 0; i < 1000 && !fs::exists(dir / "config.yaml"); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     const int ms = delay_ms(rng);
     std::this_thread::sleep_for(std::chrono::milliseconds(ms));
     kill(pid, SIGKILL);
