@@ -11,6 +11,7 @@ import pathlib
 import re
 import subprocess
 import threading
+import time
 
 import pytest
 
@@ -69,6 +70,16 @@ class ServerProcess:
                 self.process.wait()
         self._reader.join(timeout=5)
         return self.process.returncode
+
+
+def wait_for(predicate, timeout=5.0):
+    """Polls `predicate` until it holds (True) or `timeout` seconds pass (False)."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
 
 
 @pytest.fixture(scope="session")

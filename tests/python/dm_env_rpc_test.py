@@ -5,13 +5,12 @@ ResetWorld, Step), a DmEnvAdaptor episode checked against EnvService's for the
 same options, and the transport's own rules (docs/protocol.md, "dm_env_rpc"),
 all against the aeropilot-env-server that conftest starts.
 """
-import time
 
 import grpc
 import numpy as np
 import pytest
 
-from conftest import SERVER, ServerProcess
+from conftest import SERVER, ServerProcess, wait_for
 
 try:
     import dm_env
@@ -375,15 +374,6 @@ def live_episodes(target):
     with grpc.insecure_channel(target) as channel:
         return env_pb2_grpc.EnvServiceStub(channel).Stats(
             env_pb2.StatsRequest(), timeout=10).live_episodes
-
-
-def wait_for(predicate, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
 
 
 def test_stream_end_frees_its_worlds_and_the_session_limit_applies(dm_target):

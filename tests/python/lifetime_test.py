@@ -6,6 +6,7 @@ import pytest
 import aeropilot
 from aeropilot.channel import env_stub, open_channel
 from aeropilot.v1 import env_pb2
+from conftest import wait_for
 
 
 @pytest.fixture
@@ -14,15 +15,6 @@ def live_episodes(target):
     stub = env_stub(channel)
     yield lambda: stub.Stats(env_pb2.StatsRequest(), timeout=10).live_episodes
     channel.close()
-
-
-def wait_for(predicate, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
 
 
 def test_vector_env_close_frees_its_session_episodes(target, live_episodes):
