@@ -2,27 +2,37 @@
 """Python client benchmark: AirframeEnv.step latency and VectorAirframeEnv throughput.
 
     .venv/bin/python bench/python_step_bench.py [--target HOST:PORT] [--steps 20000]
+        [--num-envs 256,1024,4096] [--vector-seconds 6] [--rounds 3] [--profile 4096]
 
 Run by any interpreter that has the aeropilot package installed (the project's
 venv; bench/python_grpc_compare.py runs it under PyPI's and Debian's grpcio).
---only latency prints the single-env table alone, --json its figures as JSON.
+--only latency (or vector) prints one table alone, --json the latency figures as JSON.
 
 Without --target it starts build/bin/aeropilot-env-server (or $AEROPILOT_BIN_DIR's) on a
 free loopback port and stops it at the end. Prints Markdown tables:
   - AirframeEnv.step latency (p50, p99, mean) over --steps steps, for the unary and the
     private-Session transports, and the bare generated stub's unary Step for comparison
     (what the wrapper costs on top of gRPC);
-  - VectorAirframeEnv env-steps/s for each --num-envs (one Session stream);
+  - VectorAirframeEnv env-steps/s for each --num-envs (one Session stream each), in the
+    per-episode and the columnar form of the batch, with this process's and the server's
+    CPU per env-step, beside the C++ client's Session stream of the same size on the same
+    server (bench/env_grpc_bench --target, run between the rounds; --cxx-bench none skips
+    it). All cases are open at once and stepped in --rounds interleaved slices, so that
+    the machine's drifting load falls on all alike; each figure is the median of the
+    rounds. Auto-resets (every 201st step) are included;
+  - with --profile N, cProfile's functions by own time for the columnar loop at N envs;
   - with --asyncio, grpc.aio's unary Step and Session stream for one env (the alternative
     client stack, to see whether it beats the synchronous one).
 Episodes are reset when they end; resets are not timed.
 """
 import argparse
+import json
 import os
 import pathlib
 import re
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -38,9 +48,9 @@ GAINS = np.array([1.2, 0.01, 5.0, -0.25])
 START = {"alpha0_deg": 0.0, "mach0": 3.0, "h0_m": 10000.0}
 
 
-def start_server(bin_dir):
+def start_server(bin_dir, args=()):
     binary = pathlib.Path(bin_dir) / "aeropilot-env-server"
-    proc = subprocess.Popen([str(binary), "--address", "127.0.0.1:0"],
+    proc = subprocess.Popen([str(binary), "--address", "127.0.0.1:0", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     found = {}
     ready = threading.Event()
@@ -170,20 +180,156 @@ def asyncio_step_latency(target, steps, warmup):
     return out
 
 
-def vector_throughput(target, num_envs, min_env_steps, min_seconds):
-    with aeropilot.VectorAirframeEnv(target, num_envs, **START) as venv:
-        venv.reset(seed=0)
-        actions = np.tile(GAINS, (num_envs, 1))
-        for _ in range(3):
-            venv.step(actions)
-        calls, t0 = 0, time.perf_counter()
+def server_cpu_s(proc):
+    """CPU seconds (user + system) the server process has used; None if not ours."""
+    if proc is None:
+        return None
+    with open(f"/proc/{proc.pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class VectorCase:
+    """One VectorAirframeEnv (num_envs, batch form) stepped in timed slices;
+    totals of env-steps, wall, this process's CPU and the server's CPU."""
+
+    def __init__(self, target, num_envs, form, server):
+        self.name, self.num_envs, self.form = f"{form} x {num_envs}", num_envs, form
+        self.venv = aeropilot.VectorAirframeEnv(target, num_envs, batch_form=form, **START)
+        assert self.venv.batch_form == form, (form, self.venv.batch_form)
+        self.venv.reset(seed=0)
+        self.actions = np.tile(GAINS, (num_envs, 1))
+        self.server = server
+        self.steps = self.wall = self.cpu = self.server_cpu = 0.0
+        self.rates = []
+
+    def slice(self, seconds):
+        """Steps for at least ``seconds`` (auto-resets every 201st call included)."""
+        calls, s0, c0, t0 = 0, server_cpu_s(self.server), time.process_time(), time.perf_counter()
         while True:
-            venv.step(actions)  # includes the auto-resets every 201st call
+            self.venv.step(self.actions)
             calls += 1
             elapsed = time.perf_counter() - t0
-            if calls * num_envs >= min_env_steps and elapsed >= min_seconds:
+            if elapsed >= seconds:
                 break
-    return calls * num_envs / elapsed, elapsed / calls * 1e3
+        self.steps += calls * self.num_envs
+        self.wall += elapsed
+        self.cpu += time.process_time() - c0
+        if s0 is not None:
+            self.server_cpu += server_cpu_s(self.server) - s0
+        self.rates.append(calls * self.num_envs / elapsed)
+
+    def close(self):
+        self.venv.close()
+
+
+_CXX_SESSION = re.compile(r"^Session (\d+) streams? x (\d+)(.*)$")
+
+
+def cxx_session_cases(binary, target, seconds, proc, sizes):
+    """One run of bench/env_grpc_bench's Session cases against ``target``:
+    {name: (episodes, env-steps/s, client CPU us/step)} for 1-stream cases of
+    ``sizes``, and the server's CPU over the run."""
+    with tempfile.NamedTemporaryFile(suffix=".json") as out:
+        s0 = server_cpu_s(proc)
+        subprocess.run([str(binary), "--target", target, "--only", "Session 1 stream x",
+                        "--seconds", str(seconds), "--rounds", "1", "--json", out.name],
+                       check=True, stdout=subprocess.DEVNULL)
+        spent = None if s0 is None else server_cpu_s(proc) - s0
+        report = json.load(open(out.name))
+    cases = {}
+    for case in report["cases"]:
+        m = _CXX_SESSION.match(case["name"])
+        if m and int(m.group(1)) == 1 and int(m.group(2)) in sizes and case["steps_per_s"] > 0:
+            cases[case["name"]] = (int(m.group(2)), case["steps_per_s"], case["cpu_us_per_step"])
+    return cases, spent, report
+
+
+def vector_table(target, proc, args):
+    """VectorAirframeEnv per-episode form against columnar, interleaved in
+    --rounds rounds, with bench/env_grpc_bench's C++ Session cases run against
+    the same server between the rounds; medians of the rounds."""
+    sizes = [int(x) for x in args.num_envs.split(",")]
+    forms = ["per_episode", "columns"]
+    cases = [VectorCase(target, n, form, proc) for n in sizes for form in forms]
+    slice_s = args.vector_seconds / args.rounds
+    cxx = pathlib.Path(args.cxx_bench) if args.cxx_bench else None
+    if cxx is not None and not cxx.exists():
+        print(f"({cxx} not built: no C++ figures)")
+        cxx = None
+    cxx_rates, cxx_cpu, cxx_server = {}, {}, []
+    try:
+        for case in cases:
+            case.slice(0.2)  # warm up
+            case.steps = case.wall = case.cpu = case.server_cpu = 0.0
+            case.rates = []
+        for _ in range(args.rounds):
+            for case in cases:
+                case.slice(slice_s)
+            if cxx is not None:
+                found, spent, _ = cxx_session_cases(cxx, target, slice_s, proc, sizes)
+                for name, (n, rate, cpu) in found.items():
+                    cxx_rates.setdefault(name, []).append(rate)
+                    cxx_cpu.setdefault(name, []).append(cpu)
+                cxx_server.append(spent)
+    finally:
+        for case in cases:
+            case.close()
+
+    print("\n| path | num_envs | env-steps/s (median) | rounds | client CPU us/step "
+          "| server CPU us/step | vs C++ Session |")
+    print("|---|---|---|---|---|---|---|")
+    cxx_by_n = {}
+    for name, rates in cxx_rates.items():
+        n = int(_CXX_SESSION.match(name).group(2))
+        if np.median(rates) > cxx_by_n.get(n, (None, 0))[1]:
+            cxx_by_n[n] = (name, float(np.median(rates)))
+    for n in sizes:
+        for case in (c for c in cases if c.num_envs == n):
+            rate = float(np.median(case.rates))
+            server_us = (f"{case.server_cpu / case.steps * 1e6:.2f}" if proc is not None else "-")
+            ratio = (f"{100 * rate / cxx_by_n[n][1]:.0f} %" if n in cxx_by_n else "-")
+            print(f"| Python VectorAirframeEnv, {case.form} | {n} | {rate:,.0f} | "
+                  f"{' / '.join(f'{r:,.0f}' for r in case.rates)} | "
+                  f"{case.cpu / case.steps * 1e6:.2f} | {server_us} | {ratio} |", flush=True)
+        for name, rates in sorted(cxx_rates.items()):
+            if int(_CXX_SESSION.match(name).group(2)) == n:
+                print(f"| C++ env_grpc_bench `{name}` | {n} | {np.median(rates):,.0f} | "
+                      f"{' / '.join(f'{r:,.0f}' for r in rates)} | "
+                      f"{np.median(cxx_cpu[name]):.2f} | - | "
+                      f"{'(reference)' if name == cxx_by_n[n][0] else ''} |", flush=True)
+    spent = [s for s in cxx_server if s is not None]
+    if spent:
+        print(f"\n(server CPU over the C++ runs, set-up included: {sum(spent):.2f} s)")
+
+
+def profile_columns(target, num_envs, seconds, out_path):
+    """cProfile of the columnar step loop at ``num_envs``: the functions by own
+    time, written to ``out_path`` (and the top lines printed)."""
+    import cProfile
+    import io
+    import pstats
+
+    with aeropilot.VectorAirframeEnv(target, num_envs, batch_form="columns", **START) as venv:
+        venv.reset(seed=0)
+        actions = np.tile(GAINS, (num_envs, 1))
+        for _ in range(5):
+            venv.step(actions)
+        profiler = cProfile.Profile()
+        calls, t0 = 0, time.perf_counter()
+        profiler.enable()
+        while time.perf_counter() - t0 < seconds:
+            venv.step(actions)
+            calls += 1
+        profiler.disable()
+        wall = time.perf_counter() - t0
+    text = io.StringIO()
+    stats = pstats.Stats(profiler, stream=text)
+    stats.sort_stats("tottime").print_stats(25)
+    pathlib.Path(out_path).write_text(text.getvalue())
+    print(f"\ncProfile, columns x {num_envs}: {calls} step() calls in {wall:.2f} s "
+          f"({wall / calls * 1e3:.2f} ms each); by own time ({out_path}):")
+    print("\n".join(text.getvalue().splitlines()[:40]))
 
 
 def main():
@@ -192,23 +338,31 @@ def main():
     p.add_argument("--bin-dir", default=os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
     p.add_argument("--steps", type=int, default=20000, help="timed AirframeEnv.step calls")
     p.add_argument("--warmup", type=int, default=1000)
-    p.add_argument("--num-envs", default="1,16,256,1024,4096")
-    p.add_argument("--vector-env-steps", type=int, default=200000,
-                   help="at least this many env-steps per vector measurement")
-    p.add_argument("--vector-seconds", type=float, default=2.0)
+    p.add_argument("--num-envs", default="256,1024,4096")
+    p.add_argument("--vector-seconds", type=float, default=6.0,
+                   help="stepping time of each vector case, over all rounds")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="interleaved rounds of the vector cases (medians are printed)")
+    p.add_argument("--cxx-bench", help="bench/env_grpc_bench binary for the C++ Session "
+                   "figures (default: BIN_DIR/env_grpc_bench; 'none' to skip)")
+    p.add_argument("--profile", type=int, metavar="NUM_ENVS",
+                   help="also cProfile the columnar step loop at NUM_ENVS sub-envs")
+    p.add_argument("--profile-out", default="build/python_step_profile.txt")
     p.add_argument("--asyncio", action="store_true", help="also time grpc.aio unary and stream")
-    p.add_argument("--only", choices=["latency"], help="only the single-env latency table")
+    p.add_argument("--only", choices=["latency", "vector"], help="only one of the tables")
     p.add_argument("--json", action="store_true", help="print the latency figures as JSON")
     args = p.parse_args()
+    if args.cxx_bench is None:
+        args.cxx_bench = str(pathlib.Path(args.bin_dir) / "env_grpc_bench")
+    elif args.cxx_bench == "none":
+        args.cxx_bench = None
 
     proc = None
     target = args.target
     if target is None:
-        proc, target = start_server(args.bin_dir)
+        proc, target = start_server(args.bin_dir, ["--max-episodes", "32768"])
     try:
         if args.json:
-            import json
-
             import google.protobuf
             import grpc
             figures = {"grpcio": grpc.__version__, "python": sys.version.split()[0],
@@ -220,29 +374,28 @@ def main():
         print(f"# Python client benchmark against {target}  "
               f"(python {sys.version.split()[0]}, grpcio {__import__('grpc').__version__}, "
               f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f} at start)\n")
-        print("| single-env path | p50 [us] | p99 [us] | mean [us] | client CPU per step [us] |")
-        print("|---|---|---|---|---|")
-        paths = [
-            ("bare stub unary Step", lambda: stub_step_latency(target, args.steps, args.warmup)),
-            ("AirframeEnv.step (unary)",
-             lambda: env_step_latency(target, "unary", args.steps, args.warmup)),
-            ("AirframeEnv.step (session)",
-             lambda: env_step_latency(target, "session", args.steps, args.warmup))]
-        for name, measure in paths:
-            stats = measure()
-            print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} | {stats[3]:.1f} |",
-                  flush=True)
-        if args.asyncio:
-            for name, stats in asyncio_step_latency(target, args.steps, args.warmup).items():
+        if args.only != "vector":
+            print("| single-env path | p50 [us] | p99 [us] | mean [us] | client CPU per step [us] |")
+            print("|---|---|---|---|---|")
+            paths = [
+                ("bare stub unary Step", lambda: stub_step_latency(target, args.steps, args.warmup)),
+                ("AirframeEnv.step (unary)",
+                 lambda: env_step_latency(target, "unary", args.steps, args.warmup)),
+                ("AirframeEnv.step (session)",
+                 lambda: env_step_latency(target, "session", args.steps, args.warmup))]
+            for name, measure in paths:
+                stats = measure()
                 print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} | "
                       f"{stats[3]:.1f} |", flush=True)
-        if args.only == "latency":
-            return
-        print("\n| VectorAirframeEnv num_envs | env-steps/s | ms per step() |")
-        print("|---|---|---|")
-        for n in (int(x) for x in args.num_envs.split(",")):
-            rate, ms = vector_throughput(target, n, args.vector_env_steps, args.vector_seconds)
-            print(f"| {n} | {rate:,.0f} | {ms:.3f} |", flush=True)
+            if args.asyncio:
+                for name, stats in asyncio_step_latency(target, args.steps, args.warmup).items():
+                    print(f"| {name} | {stats[0]:.1f} | {stats[1]:.1f} | {stats[2]:.1f} | "
+                          f"{stats[3]:.1f} |", flush=True)
+        if args.only != "latency":
+            vector_table(target, proc, args)
+            if args.profile:
+                profile_columns(target, args.profile, args.vector_seconds / args.rounds,
+                                args.profile_out)
         print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
     finally:
         if proc is not None:

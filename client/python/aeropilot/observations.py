@@ -46,6 +46,19 @@ class ObservationMap:
                 return self.finite(values, previous)
         return np.array(values, dtype=np.float64), False
 
+    def finite_rows(self, raw, previous_rows):
+        """finite() of a batch (n, d), whose fallback ``previous_rows()`` (the
+        (n, d) previous observations) is asked for only if a value is not
+        finite. Returns a new array (never ``raw``, which may be read-only)
+        and a bool per row."""
+        bad = ~np.isfinite(raw)
+        if bad.any():
+            raw = np.where(bad, previous_rows(), raw)
+        clipped = np.clip(raw, self.space.low, self.space.high)
+        changed = clipped != raw
+        changed |= bad
+        return clipped, changed.any(axis=1)
+
     def finite(self, raw, previous=None):
         """(observation inside the space, whether the rule changed ``raw``)."""
         raw = np.asarray(raw, dtype=np.float64)

@@ -3,16 +3,23 @@ import operator
 
 import numpy as np
 
-# The full-state keys of info, in State field order (SI units, radians).
-STATE_KEYS = ("t", "alpha", "q", "theta", "mach", "h", "delta", "delta_dot",
-              "az", "az_ref", "x_i", "az_cmd")
+from aeropilot.v1 import env_pb2
+
+# The State message's fields in field-number order: the full-state keys of
+# info (t, alpha, q, theta, mach, h, delta, delta_dot, az, az_ref, x_i,
+# az_cmd; SI units, radians), then step. The columnar form's states matrix
+# has these columns in this order.
+_STATE_FIELD_NAMES = tuple(f.name for f in sorted(env_pb2.State.DESCRIPTOR.fields,
+                                                  key=lambda f: f.number))
+assert _STATE_FIELD_NAMES[-1] == "step"
+STATE_KEYS = _STATE_FIELD_NAMES[:-1]
 # attrgetter reads many fields in one C call: the batch paths below are the
 # Python side's main cost for large vector envs.
-_STATE_FIELDS = operator.attrgetter(*STATE_KEYS, "step")
+_STATE_FIELDS = operator.attrgetter(*_STATE_FIELD_NAMES)
 _OUTCOME_FIELDS = operator.attrgetter("reward", "terminated", "truncated")
 
 
-_INFO_KEYS = STATE_KEYS + ("step",)
+_INFO_KEYS = _STATE_FIELD_NAMES
 
 
 def info(result):
@@ -36,12 +43,8 @@ def batch_outcomes(results):
     return table[:, 0].copy(), table[:, 1] != 0, table[:, 2] != 0
 
 
-def batch_infos(results):
-    """info() of many results as a dict of numpy arrays."""
-    table = np.array(list(map(_STATE_FIELDS, [r.state for r in results])),
-                     dtype=np.float64).reshape(-1, len(STATE_KEYS) + 1)
-    out = {key: table[:, j].copy() for j, key in enumerate(STATE_KEYS)}
-    out["step"] = table[:, -1].astype(np.int64)
-    out["seed"] = np.array([r.seed for r in results], dtype=np.uint64)
-    out["episode_id"] = np.array([r.episode_id for r in results], dtype=np.uint64)
-    return out
+def batch_states(results):
+    """The states of many results as an (n, 13) float64 array, columns in State
+    field order (STATE_KEYS, then step): the columnar form's ResultColumns.states."""
+    return np.array(list(map(_STATE_FIELDS, [r.state for r in results])),
+                    dtype=np.float64).reshape(-1, len(STATE_KEYS) + 1)

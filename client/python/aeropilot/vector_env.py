@@ -14,8 +14,9 @@ from aeropilot.errors import EnvError
 from aeropilot.observations import ObservationMap
 from aeropilot.session import SessionStream
 from aeropilot.spec import fetch_spec
+from aeropilot.sub_env_seeds import SubEnvSeeds
 
-_SEED_DRAW_HIGH = 2**63  # as AirframeEnv: seeds drawn by a sub-env's generator
+_UINT64_MAX = 2**64 - 1
 
 
 class VectorAirframeEnv(gymnasium.vector.VectorEnv):
@@ -23,12 +24,20 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
 
     ``VectorAirframeEnv(target, num_envs, action_mode="gains",
     normalize_actions=False, autoreset_mode=AutoresetMode.NEXT_STEP,
-    batch_size=None, **defaults)`` opens one Session stream (``max_episode_steps``,
-    which gymnasium.make_vec passes, is a default max_steps); its episodes
-    belong to the stream and are freed when it closes. Spaces, options,
-    the finite-observation rule and ``normalize_actions`` are AirframeEnv's;
-    ``security`` (an aeropilot.ClientSecurity) sets TLS / mTLS and the
-    bearer token.
+    batch_size=None, batch_form="auto", **defaults)`` opens one Session stream
+    (``max_episode_steps``, which gymnasium.make_vec passes, is a default
+    max_steps); its episodes belong to the stream and are freed when it
+    closes. Spaces, options, the finite-observation rule and
+    ``normalize_actions`` are AirframeEnv's; ``security`` (an
+    aeropilot.ClientSecurity) sets TLS / mTLS and the bearer token.
+
+    ``batch_form`` is the wire form of its batches (env.proto): "columns"
+    (packed arrays in and out, no Python code per sub-env; EnvError
+    UNIMPLEMENTED from a server without them), "per_episode" (one
+    sub-message per sub-env, what servers before columns take), or "auto"
+    (the default): columns if the server has them, which a probe at
+    construction finds out (a columnar reset of one episode, closed again),
+    else per-episode. The attribute ``batch_form`` says which is in use.
 
     ``reset(seed=None, options=None) -> (obs, infos)``: ``seed`` an int gives
     sub-env i the seed ``seed + i`` (a sequence gives one seed per sub-env);
@@ -40,7 +49,10 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
     ``step(actions) -> (obs, rewards, terminations, truncations, infos)``
     with ``actions`` of shape (num_envs, action_dim). ``infos`` is a dict of
     arrays (the state keys of AirframeEnv's info, step, seed, episode_id,
-    observation_clipped), each key ``k`` with its bool mask ``_k``.
+    observation_clipped, autoreset), each key ``k`` with its bool mask ``_k``.
+    Observations and rewards are arrays of their own (writable); in the
+    columnar form the end flags and the state keys of ``infos`` are read-only
+    views of the server's reply (no copy), as are the masks.
 
     ``autoreset_mode`` (``metadata["autoreset_mode"]``), as Gymnasium's:
     NEXT_STEP: the ``step()`` after a sub-env's episode ended resets it
@@ -68,8 +80,8 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
 
     def __init__(self, target="localhost:50051", num_envs=1, *, action_mode="gains",
                  normalize_actions=False, autoreset_mode=AutoresetMode.NEXT_STEP,
-                 batch_size=None, timeout=30.0, security=None, max_episode_steps=None,
-                 **defaults):
+                 batch_size=None, batch_form="auto", timeout=30.0, security=None,
+                 max_episode_steps=None, **defaults):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs: expected a positive integer, got {num_envs!r}")
         self.num_envs = int(num_envs)
@@ -77,6 +89,9 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         if not 1 <= self.batch_size <= self.num_envs:
             raise ValueError(f"batch_size: expected 1 to num_envs ({self.num_envs}), "
                              f"got {batch_size!r}")
+        if batch_form not in batch.FORMS:
+            raise ValueError(f"batch_form: expected one of {', '.join(batch.FORMS)}, "
+                             f"got {batch_form!r}")
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         self.metadata = {"render_modes": [], "autoreset_mode": self.autoreset_mode}
         self.render_mode = None
@@ -84,6 +99,7 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         self._defaults = opts.check_options({**defaults, "action_mode": action_mode}, "defaults")
         self.target = target
         self._channel = open_channel(target, security)
+        self._session = None
         try:
             stub = env_stub(self._channel)
             self.server_spec = fetch_spec(stub, target, timeout)
@@ -93,9 +109,14 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
                 self._defaults.setdefault("max_steps", opts.check_options(
                     {"max_steps": max_episode_steps}, "max_episode_steps")["max_steps"])
             self._session = SessionStream(stub, target)
+            self._form = batch.choose_form(self._session, batch_form)
         except BaseException:
+            if self._session is not None:
+                self._session.close()
             self._channel.close()
             raise
+        self.batch_form = self._form.name
+        self._default_options = opts.to_proto(self._defaults)  # what auto-resets use
         self._actions = ActionMap(self.server_spec.action_space(action_mode), normalize_actions)
         self._observations = ObservationMap(self.server_spec.observation_space(action_mode),
                                             self.server_spec.observation_names(action_mode)[0])
@@ -103,10 +124,12 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         self.single_observation_space = self._observations.space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._observation_dim = self.single_observation_space.shape[0]
         n = self.num_envs
-        self._ids = [0] * n                       # the server's episode ids
-        self._seeds = np.zeros(n, dtype=np.uint64)
-        self._rngs = [None] * n                   # per sub-env, as AirframeEnv.np_random
+        self._all = np.arange(n)
+        self._ids = np.zeros(n, dtype=np.uint64)  # the server's episode ids
+        self._seeds = np.zeros(n, dtype=np.uint64)  # each sub-env's episode seed
+        self._seed_streams = SubEnvSeeds(n)        # per sub-env, as AirframeEnv.np_random
         self._obs = np.tile(self._observations.centre, (n, 1))  # last observations
         self._needs_reset = np.zeros(n, dtype=bool)  # NEXT_STEP: reset on the next step
         self._in_flight = np.zeros(n, dtype=bool)
@@ -122,13 +145,11 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         mask = None
         if options is not None and hasattr(options, "items") and "reset_mask" in options:
             mask = _check_mask(options.pop("reset_mask"), self.num_envs)
-        env_ids = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
+        env_ids = self._all if mask is None else np.flatnonzero(mask)
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             super().reset(seed=int(seed))  # the vector env's own np_random, as Gymnasium's
-        seeds = self._seed_list(seed)
-        option_list = self._options_list(options)
-        ticket = self._send_reset(env_ids, [option_list[i] for i in env_ids],
-                                  [seeds[i] for i in env_ids])
+        seeds, seeded = self._reset_seeds(seed, env_ids)
+        ticket = self._send_reset(env_ids, self._reset_options(options, env_ids), seeds, seeded)
         obs, _, _, _, infos = self._wait(ticket)
         self._reset_done = True
         if mask is None:
@@ -143,7 +164,7 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         """Sends the step of every sub-env; ``step_wait()`` returns its results."""
         self._require_idle()
         self._require_reset()
-        self._step_ticket = self._send_step(np.arange(self.num_envs), self._user_actions(actions))
+        self._step_ticket = self._send_step(self._all, self._user_actions(actions))
 
     def step_wait(self):
         """The results of the last ``step_async()``, as ``step()`` returns them."""
@@ -158,11 +179,13 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         """Sends the reset of every sub-env, in batches of ``batch_size``
         (``recv()`` returns them one batch at a time)."""
         self._require_idle()
-        seeds, option_list = self._seed_list(seed), self._options_list(options)
+        seeds, seeded = self._reset_seeds(seed, self._all)
+        options = self._reset_options(options, self._all)
         for start in range(0, self.num_envs, self.batch_size):
-            env_ids = np.arange(start, min(start + self.batch_size, self.num_envs))
+            rows = slice(start, min(start + self.batch_size, self.num_envs))
             self._pending.append(self._send_reset(
-                env_ids, [option_list[i] for i in env_ids], [seeds[i] for i in env_ids]))
+                self._all[rows], options if not isinstance(options, list) else options[rows],
+                seeds[rows], seeded[rows]))
         self._reset_done = True
 
     def send(self, actions, env_ids=None):
@@ -171,8 +194,7 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         if self._step_ticket is not None:
             raise RuntimeError("VectorAirframeEnv.send() while a step_async() is pending")
         self._require_reset()
-        env_ids = np.arange(self.num_envs) if env_ids is None else _check_env_ids(
-            env_ids, self.num_envs)
+        env_ids = self._all if env_ids is None else _check_env_ids(env_ids, self.num_envs)
         busy = np.flatnonzero(self._in_flight[env_ids])
         if busy.size:
             raise ValueError(f"env_ids[{busy[0]}]: sub-env {env_ids[busy[0]]} has a batch in "
@@ -200,7 +222,7 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
 
     @property
     def episode_ids(self):
-        return np.array(self._ids, dtype=np.uint64)
+        return self._ids.copy()
 
     def __enter__(self):
         return self
@@ -211,47 +233,46 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
 
     def __repr__(self):
         return (f"VectorAirframeEnv(target={self.target!r}, num_envs={self.num_envs}, "
-                f"autoreset_mode={self.autoreset_mode.value}, defaults={self._defaults!r})")
+                f"autoreset_mode={self.autoreset_mode.value}, batch_form={self.batch_form!r}, "
+                f"defaults={self._defaults!r})")
 
     # -- Sending and receiving --------------------------------------------------------------
+    # A batch is one request, or two (a NEXT_STEP batch's resets and steps)
+    # sent back to back; each part is (kind, positions: its rows within the
+    # batch, the episode ids it was sent for, request id).
 
-    def _send_reset(self, env_ids, option_list, seeds):
-        for k, i in enumerate(env_ids):
-            mode = option_list[k].get("action_mode", self.action_mode)
-            if mode != self.action_mode:
-                raise ValueError(f"options: action_mode is fixed at construction "
-                                 f"({self.action_mode!r}), got {mode!r}")
-            if seeds[k] is not None:
-                self._rngs[i] = np.random.default_rng(seeds[k])
-            elif self._rngs[i] is not None:
-                seeds[k] = int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
-        merged = [{**self._defaults, **o} for o in option_list]
-        request = batch.reset_request([self._ids[i] for i in env_ids], merged, seeds)
+    def _send_reset(self, env_ids, options, seeds, seeded):
+        sent_ids = self._ids[env_ids]
+        request = self._form.reset(sent_ids, options, seeds, seeded)
         positions = np.arange(len(env_ids))
-        return self._send(env_ids, [("reset", positions, request)], positions)
+        return self._send(env_ids, [("reset", positions, sent_ids, request)], positions)
 
     def _send_step(self, env_ids, physical):
         """Steps env_ids (rows of ``physical``), resetting those NEXT_STEP marked."""
         due = self._needs_reset[env_ids]
+        if not due.any():
+            sent_ids = self._ids[env_ids]
+            return self._send(env_ids, [("step", np.arange(len(env_ids)), sent_ids,
+                                         self._form.step(sent_ids, physical))], _NONE)
         to_reset, to_step = np.flatnonzero(due), np.flatnonzero(~due)
-        parts = []
-        if to_reset.size:
-            parts.append(("reset", to_reset, self._autoreset_request(env_ids[to_reset])))
+        parts = [self._autoreset_part(env_ids, to_reset)]
         if to_step.size:
-            parts.append(("step", to_step, batch.step_request(
-                [self._ids[i] for i in env_ids[to_step]], physical[to_step])))
+            sent_ids = self._ids[env_ids[to_step]]
+            parts.append(("step", to_step, sent_ids,
+                          self._form.step(sent_ids, physical[to_step])))
         return self._send(env_ids, parts, to_reset)
 
-    def _autoreset_request(self, env_ids):
-        seeds = [int(self._rngs[i].integers(0, _SEED_DRAW_HIGH))
-                 if self._rngs[i] is not None else None for i in env_ids]
-        return batch.reset_request([self._ids[i] for i in env_ids],
-                                   [self._defaults] * len(env_ids), seeds)
+    def _autoreset_part(self, env_ids, positions):
+        sub_envs = env_ids[positions]
+        sent_ids = self._ids[sub_envs]
+        seeds, seeded = self._seed_streams.draw(sub_envs)
+        return ("reset", positions, sent_ids,
+                self._form.reset(sent_ids, self._default_options, seeds, seeded))
 
     def _send(self, env_ids, parts, reset_positions):
         # Every part goes out before any answer is read (one round trip).
-        sent = [(kind, positions, self._session.send_request(request))
-                for kind, positions, request in parts]
+        sent = [(kind, positions, sent_ids, self._session.send_request(request))
+                for kind, positions, sent_ids, request in parts]
         self._in_flight[env_ids] = True
         return _Ticket(env_ids, sent, reset_positions)
 
@@ -259,38 +280,41 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         env_ids = ticket.env_ids
         replies = [self._session.receive() for _ in ticket.sent]
         self._in_flight[env_ids] = False
-        error = None
-        items = [None] * len(env_ids)
-        for (kind, positions, _), reply in zip(ticket.sent, replies):
+        error, parts = None, []
+        for (kind, positions, sent_ids, _), reply in zip(ticket.sent, replies):
             if isinstance(reply, EnvError):
                 error = error or batch.name_sub_env(reply, env_ids[positions])
                 continue
+            rows = self._form.unpack(kind, reply, sent_ids, self._observation_dim)
             if kind == "reset":
                 # Stored even if another part failed: the episodes were reset.
-                self._store_reset(env_ids[positions], reply.episodes)
-                self._needs_reset[env_ids[positions]] = False
-            for position, item in zip(positions, batch.items(kind, reply)):
-                items[position] = item
+                self._store_reset(env_ids[positions], rows)
+            parts.append((positions, rows))
         if error is not None:
             raise error
+        return self._outcome(env_ids, batch.merge(parts, len(env_ids)), ticket.reset_positions)
 
-        previous = self._obs[env_ids]
-        previous[ticket.reset_positions] = self._observations.centre
-        raw, rewards, terminated, truncated, infos = batch.unpack(
-            items, self.single_observation_space.shape[0])
-        obs, clipped = self._observations.finite(raw, previous)
+    def _outcome(self, env_ids, rows, reset_positions):
+        """(obs, rewards, terminated, truncated, infos) of a batch's Rows, the
+        observation rule and auto-reset applied."""
+        obs, clipped = self._observations.finite_rows(
+            rows.observations, lambda: self._previous_obs(env_ids, reset_positions))
+        infos = batch.state_infos(rows)
         infos["seed"] = self._seeds[env_ids]
         infos["observation_clipped"] = clipped
         autoreset = np.zeros(len(env_ids), dtype=bool)
-        autoreset[ticket.reset_positions] = True
+        autoreset[reset_positions] = True
         infos["autoreset"] = autoreset
+        # Gymnasium's ClipReward (any VectorizeTransformReward) writes the rewards in place.
+        rewards = rows.rewards if rows.rewards.flags.writeable else rows.rewards.copy()
+        terminated, truncated = rows.terminated, rows.truncated
         ended = terminated | truncated
         if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
             obs, infos = self._reset_same_step(env_ids, ended, obs, infos)
         elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._needs_reset[env_ids] = ended
         self._obs[env_ids] = obs
-        return obs.copy(), rewards, terminated, truncated, batch.with_masks(infos)
+        return obs, rewards, terminated, truncated, batch.with_masks(infos)
 
     def _reset_same_step(self, env_ids, ended, obs, infos):
         """SAME_STEP: resets the ended sub-envs now; their results replace the ended ones'."""
@@ -299,19 +323,20 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         final_obs[positions] = obs[positions]
         final_info = batch.with_masks(batch.scatter_infos(
             batch.take_infos(infos, positions), positions, len(env_ids)))
-        self._session.send_request(self._autoreset_request(env_ids[positions]))
+        _, _, sent_ids, request = self._autoreset_part(env_ids, positions)
+        self._session.send_request(request)
         reply = self._session.receive()
         if isinstance(reply, EnvError):
             raise batch.name_sub_env(reply, env_ids[positions])
-        self._store_reset(env_ids[positions], reply.episodes)
-        raw, _, _, _, reset_infos = batch.unpack(list(reply.episodes),
-                                                 self.single_observation_space.shape[0])
-        reset_obs, clipped = self._observations.finite(raw, None)
+        rows = self._form.unpack("reset", reply, sent_ids, self._observation_dim)
+        self._store_reset(env_ids[positions], rows)
+        reset_obs, clipped = self._observations.finite_rows(
+            rows.observations, lambda: np.tile(self._observations.centre, (len(positions), 1)))
+        reset_infos = batch.state_infos(rows)
         reset_infos["seed"] = self._seeds[env_ids[positions]]
         reset_infos["observation_clipped"] = clipped
-        obs = obs.copy()
         obs[positions] = reset_obs
-        batch.put_infos(infos, reset_infos, positions)
+        infos = batch.replace_rows(infos, reset_infos, positions)
         infos["final_obs"] = final_obs
         infos["final_info"] = final_info
         infos["_final_obs"] = ended.copy()
@@ -319,6 +344,13 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
         return obs, infos
 
     # -- Internals -------------------------------------------------------------------
+
+    def _previous_obs(self, env_ids, reset_positions):
+        """The fallback of the observation rule: each row's last observation
+        (the box's centre for a reset)."""
+        previous = self._obs[env_ids]
+        previous[reset_positions] = self._observations.centre
+        return previous
 
     def _user_actions(self, actions, rows=None):
         rows = self.num_envs if rows is None else rows
@@ -330,29 +362,66 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
             actions = actions.reshape(expected)
         return self._actions.to_server(actions)
 
+    def _reset_seeds(self, seed, env_ids):
+        """(uint64 seeds, bool seeded) of a reset of ``env_ids``: the given
+        seeds (which seed the sub-envs' generators), else draws from the
+        generators of sub-envs seeded before, else unseeded (the server's pick)."""
+        given = self._seed_list(seed)
+        seeds = np.zeros(len(env_ids), dtype=np.uint64)
+        explicit = np.zeros(len(env_ids), dtype=bool)
+        if given is not None:
+            values = [given[i] for i in env_ids.tolist()]
+            explicit = np.array([v is not None for v in values], dtype=bool)
+            chosen = [v for v in values if v is not None]
+            if chosen:
+                seeds[explicit] = np.array(chosen, dtype=np.uint64)
+                self._seed_streams.seed(env_ids[explicit], chosen)
+        seeded = explicit.copy()
+        if not explicit.all():
+            drawn, from_generator = self._seed_streams.draw(env_ids[~explicit])
+            seeds[~explicit] = drawn
+            seeded[~explicit] = from_generator
+        return seeds, seeded
+
     def _seed_list(self, seed):
+        """None, or one seed (int or None) per sub-env."""
         if seed is None:
-            return [None] * self.num_envs
+            return None
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             base = opts.check_seed(seed)
-            return [opts.check_seed(base + i, "seed + i") for i in range(self.num_envs)]
+            if base + self.num_envs - 1 > _UINT64_MAX:
+                opts.check_seed(base + self.num_envs - 1, "seed + i")  # raises, naming it
+            return list(range(base, base + self.num_envs))
         seeds = list(seed)
         if len(seeds) != self.num_envs:
             raise ValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
         return [opts.check_seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
 
-    def _options_list(self, options):
+    def _reset_options(self, options, env_ids):
+        """The EpisodeOptions of a reset of ``env_ids``: one message for every
+        row (``options`` None or a dict), or a list of one per row."""
         if options is None or hasattr(options, "items"):
-            return [opts.check_options(options)] * self.num_envs
+            checked = self._check_mode(opts.check_options(options), "options")
+            return opts.to_proto({**self._defaults, **checked}) if checked else \
+                self._default_options
         options = list(options)
         if len(options) != self.num_envs:
             raise ValueError(f"options: expected a dict or {self.num_envs} dicts, got {len(options)}")
-        return [opts.check_options(o, f"options[{i}]") for i, o in enumerate(options)]
+        checked = [self._check_mode(opts.check_options(o, f"options[{i}]"), f"options[{i}]")
+                   for i, o in enumerate(options)]
+        return [opts.to_proto({**self._defaults, **checked[i]}) for i in env_ids.tolist()]
 
-    def _store_reset(self, env_ids, episodes):
-        for i, episode in zip(env_ids, episodes):
-            self._ids[i] = episode.episode_id
-            self._seeds[i] = episode.seed
+    def _check_mode(self, options, where):
+        mode = options.get("action_mode", self.action_mode)
+        if mode != self.action_mode:
+            raise ValueError(f"{where}: action_mode is fixed at construction "
+                             f"({self.action_mode!r}), got {mode!r}")
+        return options
+
+    def _store_reset(self, env_ids, rows):
+        self._ids[env_ids] = rows.episode_ids
+        self._seeds[env_ids] = rows.seeds
+        self._needs_reset[env_ids] = False
 
     def _require_reset(self):
         if self.closed:
@@ -369,6 +438,7 @@ class VectorAirframeEnv(gymnasium.vector.VectorEnv):
 
 
 _Ticket = collections.namedtuple("_Ticket", ("env_ids", "sent", "reset_positions"))
+_NONE = np.zeros(0, dtype=np.int64)  # no positions
 
 
 def _check_mask(mask, n):
