@@ -250,7 +250,7 @@ def vector_table(target, proc, args):
     --rounds rounds, with bench/env_grpc_bench's C++ Session cases run against
     the same server between the rounds; medians of the rounds."""
     sizes = [int(x) for x in args.num_envs.split(",")]
-    forms = ["per_episode", "columns"]
+    forms = args.forms.split(",")
     cases = [VectorCase(target, n, form, proc) for n in sizes for form in forms]
     slice_s = args.vector_seconds / args.rounds
     cxx = pathlib.Path(args.cxx_bench) if args.cxx_bench else None
@@ -341,6 +341,8 @@ def main():
     p.add_argument("--num-envs", default="256,1024,4096")
     p.add_argument("--vector-seconds", type=float, default=6.0,
                    help="stepping time of each vector case, over all rounds")
+    p.add_argument("--forms", default="per_episode,columns",
+                   help="VectorAirframeEnv batch forms to measure")
     p.add_argument("--rounds", type=int, default=3,
                    help="interleaved rounds of the vector cases (medians are printed)")
     p.add_argument("--cxx-bench", help="bench/env_grpc_bench binary for the C++ Session "

@@ -37,6 +37,7 @@ class ObservationMap:
         self.space = gymnasium.spaces.Box(low, high, dtype=np.float64)
         self.centre = (low + high) / 2.0
         self._bounds = list(zip(low.tolist(), high.tolist()))
+        self._tiled = None  # (low, high) of the last batch shape finite_rows saw
 
     def finite_one(self, values, previous=None):
         """finite() of one observation given as a list of floats (the hot path
@@ -51,13 +52,28 @@ class ObservationMap:
         (n, d) previous observations) is asked for only if a value is not
         finite. Returns a new array (never ``raw``, which may be read-only)
         and a bool per row."""
+        low, high = self._bounds_of(raw.shape)
         bad = ~np.isfinite(raw)
-        if bad.any():
+        any_bad = bad.any()
+        if any_bad:
             raw = np.where(bad, previous_rows(), raw)
-        clipped = np.clip(raw, self.space.low, self.space.high)
-        changed = clipped != raw
-        changed |= bad
-        return clipped, changed.any(axis=1)
+        # maximum/minimum against bounds of the batch's own shape: numpy's
+        # clip, or broadcasting a (d,) bound, loops per row (10-30x slower).
+        clipped = np.maximum(raw, low)
+        np.minimum(clipped, high, out=clipped)
+        if not any_bad and np.array_equal(clipped, raw):
+            return clipped, np.zeros(raw.shape[0], dtype=bool)
+        changed = (clipped != raw) | bad
+        per_row = changed[:, 0].copy()
+        for j in range(1, changed.shape[1]):  # over the d dimensions, not the rows
+            per_row |= changed[:, j]
+        return clipped, per_row
+
+    def _bounds_of(self, shape):
+        if self._tiled is None or self._tiled[0].shape != shape:
+            self._tiled = (np.broadcast_to(self.space.low, shape).copy(),
+                           np.broadcast_to(self.space.high, shape).copy())
+        return self._tiled
 
     def finite(self, raw, previous=None):
         """(observation inside the space, whether the rule changed ``raw``)."""
