@@ -119,10 +119,13 @@ def test_outputs_gymnasium_writes_are_writable(target):
         aeropilot.VectorAirframeEnv(target, 3, max_steps=2, **START), min_reward=-0.5)
     try:
         obs, _ = venv.reset(seed=0)
-        obs[:] = 0.0
+        obs[:] = 0.0  # the env's own last observations are not the caller's array
+        previous = obs
         for _ in range(3):
             obs, rewards, terminated, truncated, infos = venv.step(np.tile(WILD, (3, 1)))
             assert rewards.min() >= -0.5 and obs.flags.writeable
+            assert not np.shares_memory(obs, previous) and np.all(obs[:, 2] > 5000.0)
+            previous = obs
         assert venv.unwrapped.batch_form == "columns"
     finally:
         venv.close()

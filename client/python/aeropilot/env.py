@@ -11,9 +11,8 @@ from aeropilot.errors import EnvError, rpc_errors
 from aeropilot.observations import ObservationMap
 from aeropilot.session import SessionStream
 from aeropilot.spec import fetch_spec
+from aeropilot.sub_env_seeds import SEED_DRAW_HIGH
 from aeropilot.v1 import env_pb2
-
-_SEED_DRAW_HIGH = 2**63  # seeds drawn by a seeded env's generator lie in [0, 2^63)
 
 
 class _UnaryTransport:
@@ -155,7 +154,7 @@ class AirframeEnv(gymnasium.Env):
         if seed is not None:
             super().reset(seed=seed)
         elif self._np_random is not None:
-            seed = int(self._np_random.integers(0, _SEED_DRAW_HIGH))
+            seed = int(self._np_random.integers(0, SEED_DRAW_HIGH))
         episode_options = opts.to_proto(merged, seed)
         try:
             result = self._reset(self._episode_id, episode_options)
