@@ -5,6 +5,10 @@ add_library(aeropilot_env
   thread_pool.cc
   episode_registry.cc
   grpc_status.cc
+  batch_errors.cc
+  step_batch.cc
+  reset_batch.cc
+  batch_results.cc
   env_core.cc
   env_service.cc
   env_server.cc)

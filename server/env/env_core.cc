@@ -11,11 +11,11 @@
 
 #include <spdlog/spdlog.h>
 
-#include "server/protocol/episode_options.h"
-#include "server/protocol/episode_result.h"
-#include "server/protocol/field_status.h"
+#include "server/env/batch_errors.h"
+#include "server/env/batch_results.h"
+#include "server/env/reset_batch.h"
+#include "server/env/step_batch.h"
 #include "server/protocol/spec.h"
-#include "server/sim/action_space.h"
 #include "server/sim/options.h"
 #include "util/splitmix64.h"
 
@@ -25,88 +25,6 @@
 
 namespace aeropilot::env {
 namespace {
-
-absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentError(message); }
-absl::Status Exhausted(const std::string& message) {
-  return absl::ResourceExhaustedError(message);
-}
-
-// "<list>[<i>].<member>", e.g. "steps[3].episode_id".
-std::string Field(const char* list, int i, const char* member) {
-  std::string s = protocol::ItemPath(list, i);
-  s += '.';
-  s += member;
-  return s;
-}
-
-// RESOURCE_EXHAUSTED for a request of `n` items in `list` over the limit.
-absl::Status BatchTooLarge(const char* list, int n, uint32_t max_batch) {
-  return Exhausted(std::string(list) + ": " + std::to_string(n) +
-                   " items exceed the batch limit of " + std::to_string(max_batch));
-}
-
-// INVALID_ARGUMENT for item `dup` of `list` repeating the id of item `first`.
-absl::Status DuplicateInBatch(const char* list, int dup, EpisodeId id, int first) {
-  return Invalid(Field(list, dup, "episode_id") + ": episode " + std::to_string(id) +
-                 " appears more than once in the batch (also " + list + "[" +
-                 std::to_string(first) + "]); each episode at most once per request");
-}
-
-// NOT_FOUND for an id that is not a live episode of this caller.
-absl::Status NotFound(const std::string& field, EpisodeId id, Lookup why, const Caller& caller,
-                      double idle_expiry_s) {
-  std::string m = field + ": episode " + std::to_string(id) + " not found";
-  switch (why) {
-    case Lookup::kLive:
-    case Lookup::kUnknown:
-      m += " (unknown id, or closed, expired or ended with its stream long ago)";
-      break;
-    case Lookup::kClosed: m += ": it was closed"; break;
-    case Lookup::kExpired: {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%g", idle_expiry_s);
-      m += ": it expired after ";
-      m += buf;
-      m += " s without a Reset or Step";
-      break;
-    }
-    case Lookup::kSessionEnded: m += ": it ended with the Session stream that created it"; break;
-    case Lookup::kOtherOwner:
-      m += caller.is_session()
-               ? ": it is not owned by this Session stream (a stream uses only the episodes it "
-                 "created)"
-               : ": it belongs to a Session stream, and only that stream can use it";
-      break;
-  }
-  return absl::NotFoundError(m);
-}
-
-// The index of the first item (in request order) whose id repeats an earlier
-// one, and that earlier item; {-1, -1} if all ids differ. Ignores id 0.
-std::pair<int, int> FindDuplicate(std::vector<std::pair<EpisodeId, int>>& ids) {
-  std::sort(ids.begin(), ids.end());
-  std::pair<int, int> dup{-1, -1};
-  for (size_t k = 1; k < ids.size(); ++k) {
-    if (ids[k].first == ids[k - 1].first && ids[k].first != 0) {
-      // ids[k - 1] is the earliest of the run (pairs sort by index second).
-      size_t first = k - 1;
-      while (first > 0 && ids[first - 1].first == ids[k].first) --first;
-      if (dup.first < 0 || ids[k].second < dup.first) dup = {ids[k].second, ids[first].second};
-    }
-  }
-  return dup;
-}
-
-// A cheap pre-check on the hot path: the right length and finite entries
-// certainly pass sim::ValidateAction (the one definition of a valid action,
-// which builds its message with a stream and is called for anything else).
-bool PlainlyValidAction(sim::ActionMode mode, std::span<const double> action) {
-  if (action.size() != sim::ActionSpace(mode).size()) return false;
-  for (double a : action) {
-    if (!std::isfinite(a)) return false;
-  }
-  return true;
-}
 
 // The sim's spec plus this server's limits and version.
 v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
@@ -135,13 +53,14 @@ int WorkersFor(const EnvServerConfig& config) {
 }
 
 struct StepScratch {
+  StepBatch batch;
   std::vector<Slot*> slots;
   std::vector<Slot*> lock_order;
   std::vector<std::pair<EpisodeId, int>> ids;
 };
 
 struct ResetScratch {
-  std::vector<sim::EpisodeRequest> requests;
+  ResetBatch batch;
   std::vector<Slot*> slots;
   std::vector<Slot*> fresh;
   std::vector<Slot*> lock_order;
@@ -237,71 +156,62 @@ void EnvCore::Stats(v1::StatsResponse* r) const {
 
 absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
                            v1::StepResponse* response) {
-  const int n = request.steps_size();
-  if (n == 0) return Invalid("steps: empty batch (send at least one episode_id and action)");
-  if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
-    return BatchTooLarge("steps", n, config_.limits.max_batch);
-  }
   thread_local StepScratch scratch;
+  StepBatch& batch = scratch.batch;
+  if (absl::Status decoded = batch.Decode(request, config_.limits.max_batch); !decoded.ok()) {
+    return decoded;
+  }
+  const int n = batch.size();
   auto& slots = scratch.slots;
   slots.resize(n);
   for (int i = 0; i < n; ++i) {
-    const EpisodeId id = request.steps(i).episode_id();
+    const EpisodeId id = batch.id(i);
     slots[i] = registry_.SlotFor(id);
     if (slots[i] == nullptr) {
-      return NotFound(Field("steps", i, "episode_id"), id, Lookup::kUnknown, caller,
+      return NotFound(batch.IdField(i), id, Lookup::kUnknown, caller.is_session(),
                       config_.limits.idle_expiry_s);
     }
   }
   if (n > 1) {
     auto& ids = scratch.ids;
     ids.resize(n);
-    for (int i = 0; i < n; ++i) ids[i] = {request.steps(i).episode_id(), i};
+    for (int i = 0; i < n; ++i) ids[i] = {batch.id(i), i};
     const auto [dup, first] = FindDuplicate(ids);
-    if (dup >= 0) {
-      return DuplicateInBatch("steps", dup, request.steps(dup).episode_id(), first);
-    }
+    if (dup >= 0) return DuplicateInBatch(batch.IdField(dup), batch.id(dup), batch.RowPath(first));
   }
 
   LockSet locks;
   scratch.lock_order.assign(slots.begin(), slots.end());
   locks.LockAll(scratch.lock_order);
 
-  // Validate every item before stepping any (all-or-nothing).
+  // Validate every row before stepping any (all-or-nothing).
   for (int i = 0; i < n; ++i) {
-    const auto& item = request.steps(i);
+    const EpisodeId id = batch.id(i);
     const Slot& slot = *slots[i];
-    const Lookup found = EpisodeRegistry::Check(slot, item.episode_id(), caller.owner);
+    const Lookup found = EpisodeRegistry::Check(slot, id, caller.owner);
     if (found != Lookup::kLive) {
-      return NotFound(Field("steps", i, "episode_id"), item.episode_id(), found, caller,
+      return NotFound(batch.IdField(i), id, found, caller.is_session(),
                       config_.limits.idle_expiry_s);
     }
     const sim::Episode& episode = slot.episode;
-    const std::span<const double> action(item.action().data(), item.action().size());
-    if (!PlainlyValidAction(episode.config().action_mode, action)) {
-      absl::Status valid = sim::ValidateAction(episode.config().action_mode, action);
-      if (!valid.ok()) return protocol::PrefixField(protocol::ItemPath("steps", i), valid);
+    if (absl::Status valid = batch.CheckAction(i, episode.config().action_mode); !valid.ok()) {
+      return valid;
     }
     if (episode.done()) {
       const bool truncated = episode.step() >= episode.config().max_steps;
       return absl::FailedPreconditionError(
-          Field("steps", i, "episode_id") + ": episode " + std::to_string(item.episode_id()) +
-              (truncated ? " is truncated" : " is terminated") + " (step " +
-              std::to_string(episode.step()) + "); Reset it before stepping again");
+          batch.IdField(i) + ": episode " + std::to_string(id) +
+          (truncated ? " is truncated" : " is terminated") + " (step " +
+          std::to_string(episode.step()) + "); Reset it before stepping again");
     }
   }
 
-  auto* results = response->mutable_results();
-  results->Reserve(n);
-  for (int i = 0; i < n; ++i) results->Add();
+  StepResults results(batch, response);
   pool_.ParallelFor(n, config_.inline_batch, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
-      const auto& item = request.steps(static_cast<int>(i));
+      const int row = static_cast<int>(i);
       sim::Episode& episode = slots[i]->episode;
-      const sim::StepOutcome outcome =
-          episode.Step(std::span<const double>(item.action().data(), item.action().size()));
-      protocol::FillResult(item.episode_id(), episode, outcome,
-                           results->Mutable(static_cast<int>(i)));
+      results.Put(row, batch.id(row), episode, episode.Step(batch.action(row)));
     }
   });
   if (!caller.is_session()) {
@@ -314,22 +224,12 @@ absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
 
 absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
                             v1::ResetResponse* response) {
-  const int n = request.episodes_size();
-  if (n == 0) {
-    return Invalid("episodes: empty batch (send one item per episode; episode_id 0 creates one)");
-  }
-  if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
-    return BatchTooLarge("episodes", n, config_.limits.max_batch);
-  }
   thread_local ResetScratch scratch;
-  auto& requests = scratch.requests;
-  requests.resize(n);
-  for (int i = 0; i < n; ++i) {
-    absl::StatusOr<sim::EpisodeRequest> r =
-        protocol::ToEpisodeRequest(request.episodes(i).options());
-    if (!r.ok()) return protocol::PrefixField(Field("episodes", i, "options"), r.status());
-    requests[i] = *std::move(r);
+  ResetBatch& batch = scratch.batch;
+  if (absl::Status decoded = batch.Decode(request, config_.limits.max_batch); !decoded.ok()) {
+    return decoded;
   }
+  const int n = batch.size();
 
   auto& slots = scratch.slots;
   slots.assign(n, nullptr);
@@ -337,38 +237,38 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
   auto& ids = scratch.ids;
   ids.clear();
   for (int i = 0; i < n; ++i) {
-    const EpisodeId id = request.episodes(i).episode_id();
+    const EpisodeId id = batch.id(i);
     if (id == 0) {
       ++new_count;
       continue;
     }
     slots[i] = registry_.SlotFor(id);
     if (slots[i] == nullptr) {
-      return NotFound(Field("episodes", i, "episode_id"), id, Lookup::kUnknown, caller,
+      return NotFound(batch.IdField(i), id, Lookup::kUnknown, caller.is_session(),
                       config_.limits.idle_expiry_s);
     }
     ids.emplace_back(id, i);
   }
   if (ids.size() > 1) {
     const auto [dup, first] = FindDuplicate(ids);
-    if (dup >= 0) {
-      return DuplicateInBatch("episodes", dup, request.episodes(dup).episode_id(), first);
-    }
+    if (dup >= 0) return DuplicateInBatch(batch.IdField(dup), batch.id(dup), batch.RowPath(first));
   }
+  const std::string list = batch.ListPath();
   if (caller.is_session() &&
       caller.episodes.size() + new_count > config_.limits.max_episodes_per_session) {
-    return Exhausted("episodes: creating " + std::to_string(new_count) +
-                     " episodes would exceed the per-session limit of " +
-                     std::to_string(config_.limits.max_episodes_per_session) + " (" +
-                     std::to_string(caller.episodes.size()) + " live on this stream)");
+    return absl::ResourceExhaustedError(
+        list + ": creating " + std::to_string(new_count) +
+        " episodes would exceed the per-session limit of " +
+        std::to_string(config_.limits.max_episodes_per_session) + " (" +
+        std::to_string(caller.episodes.size()) + " live on this stream)");
   }
   auto& fresh = scratch.fresh;
   fresh.clear();
   if (!registry_.Allocate(new_count, &fresh)) {
-    return Exhausted("episodes: creating " + std::to_string(new_count) +
-                     " episodes would exceed the server limit of " +
-                     std::to_string(registry_.capacity()) + " (" +
-                     std::to_string(registry_.live()) + " live)");
+    return absl::ResourceExhaustedError(list + ": creating " + std::to_string(new_count) +
+                                        " episodes would exceed the server limit of " +
+                                        std::to_string(registry_.capacity()) + " (" +
+                                        std::to_string(registry_.live()) + " live)");
   }
   {
     size_t k = 0;
@@ -381,38 +281,36 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
   scratch.lock_order.assign(slots.begin(), slots.end());
   locks.LockAll(scratch.lock_order);
   for (int i = 0; i < n; ++i) {
-    const EpisodeId id = request.episodes(i).episode_id();
+    const EpisodeId id = batch.id(i);
     if (id == 0) continue;
     const Lookup found = EpisodeRegistry::Check(*slots[i], id, caller.owner);
     if (found != Lookup::kLive) {
       locks.UnlockAll();
       registry_.Abandon(fresh);
-      return NotFound(Field("episodes", i, "episode_id"), id, found, caller,
+      return NotFound(batch.IdField(i), id, found, caller.is_session(),
                       config_.limits.idle_expiry_s);
     }
   }
 
   auto& seeds = scratch.seeds;
   seeds.resize(n);
-  for (int i = 0; i < n; ++i) seeds[i] = requests[i].seed ? *requests[i].seed : FreshSeed();
-  auto* results = response->mutable_episodes();
-  results->Reserve(n);
-  for (int i = 0; i < n; ++i) results->Add();
+  for (int i = 0; i < n; ++i) {
+    seeds[i] = batch.request(i).seed ? *batch.request(i).seed : FreshSeed();
+  }
+  ResetResults results(batch, response);
   pool_.ParallelFor(n, config_.inline_batch, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
-      const sim::EpisodeConfig episode_config = ResolveEpisodeConfig(requests[i], seeds[i]);
+      const int row = static_cast<int>(i);
+      const sim::EpisodeConfig episode_config = ResolveEpisodeConfig(batch.request(row), seeds[i]);
       Slot& slot = *slots[i];
       slot.episode.Reset(episode_config);
-      auto* r = results->Mutable(static_cast<int>(i));
-      protocol::FillResult(slot.id(), slot.episode, sim::StepOutcome{}, r);
-      r->set_seed(episode_config.seed);
-      protocol::FillResolvedOptions(requests[i], episode_config, r->mutable_options());
+      results.Put(row, slot.id(), slot.episode, batch.request(row), episode_config);
     }
   });
   const int64_t now = NowNs();
   for (int i = 0; i < n; ++i) {
     Slot& slot = *slots[i];
-    if (request.episodes(i).episode_id() == 0) {
+    if (batch.id(i) == 0) {
       EpisodeRegistry::Publish(slot, caller.owner, now);
       if (caller.is_session()) caller.episodes.insert(slot.id());
     } else {
@@ -427,7 +325,7 @@ absl::Status EnvCore::Close(const v1::CloseRequest& request, Caller& caller,
                             v1::CloseResponse* response) {
   const int n = request.episode_ids_size();
   if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
-    return BatchTooLarge("episode_ids", n, config_.limits.max_batch);
+    return BatchTooLarge("episode_ids", static_cast<size_t>(n), config_.limits.max_batch);
   }
   uint32_t closed = 0;
   for (int i = 0; i < n; ++i) {
