@@ -49,10 +49,12 @@ def run(target, form, mode, steps=40):
 
 
 def assert_same(a, b, where=""):
+    """Equal values, dtypes and shapes; the server's episode ids aside (they differ per run)."""
     if isinstance(a, dict):
         assert sorted(a) == sorted(b), where
         for key in a:
-            assert_same(a[key], b[key], f"{where}[{key!r}]")
+            if key != "episode_id":
+                assert_same(a[key], b[key], f"{where}[{key!r}]")
     elif isinstance(a, tuple):
         for k, (x, y) in enumerate(zip(a, b)):
             assert_same(x, y, f"{where}[{k}]")

@@ -136,5 +136,6 @@ def test_error_names_the_sub_env_when_some_were_auto_reset(target):
         actions[2, 0] = np.nan
         with pytest.raises(aeropilot.InvalidArgumentError) as err:
             venv.step(actions)
-        assert err.value.message.startswith("steps[1].action")
-        assert err.value.message.endswith("(steps[1] is sub-env 2)")
+        # Row 1 of the step request (sub-env 0 was reset in another one).
+        assert err.value.message.startswith("columns.actions[1][0]: nan")
+        assert err.value.message.endswith("(columns.actions[1] is sub-env 2)")
