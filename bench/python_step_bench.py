@@ -329,7 +329,7 @@ def profile_columns(target, num_envs, seconds, out_path):
     pathlib.Path(out_path).write_text(text.getvalue())
     print(f"\ncProfile, columns x {num_envs}: {calls} step() calls in {wall:.2f} s "
           f"({wall / calls * 1e3:.2f} ms each); by own time ({out_path}):")
-    print("\n".join(text.getvalue().splitlines()[:40]))
+    print("\n".join(text.getvalue().splitlines()[:30]))
 
 
 def main():
@@ -347,9 +347,10 @@ def main():
                    help="interleaved rounds of the vector cases (medians are printed)")
     p.add_argument("--cxx-bench", help="bench/env_grpc_bench binary for the C++ Session "
                    "figures (default: BIN_DIR/env_grpc_bench; 'none' to skip)")
-    p.add_argument("--profile", type=int, metavar="NUM_ENVS",
-                   help="also cProfile the columnar step loop at NUM_ENVS sub-envs")
-    p.add_argument("--profile-out", default="build/python_step_profile.txt")
+    p.add_argument("--profile", metavar="NUM_ENVS",
+                   help="also cProfile the columnar step loop at these sub-env counts "
+                        "(comma-separated)")
+    p.add_argument("--profile-out", default="build/python_step_profile_{n}.txt")
     p.add_argument("--asyncio", action="store_true", help="also time grpc.aio unary and stream")
     p.add_argument("--only", choices=["latency", "vector"], help="only one of the tables")
     p.add_argument("--json", action="store_true", help="print the latency figures as JSON")
@@ -395,9 +396,9 @@ def main():
                           f"{stats[3]:.1f} |", flush=True)
         if args.only != "latency":
             vector_table(target, proc, args)
-            if args.profile:
-                profile_columns(target, args.profile, args.vector_seconds / args.rounds,
-                                args.profile_out)
+            for n in (args.profile.split(",") if args.profile else []):
+                profile_columns(target, int(n), args.vector_seconds / args.rounds,
+                                args.profile_out.format(n=n))
         print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
     finally:
         if proc is not None:

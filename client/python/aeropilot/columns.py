@@ -80,12 +80,14 @@ def unpack(reply, sent_ids, observation_dim, kind):
     if columns.state_dim != STATE_DIM:
         raise _broken("columns.state_dim", f"{columns.state_dim}, expected {STATE_DIM} "
                       "(the request asked for states)")
-    episode_ids = _array(columns.episode_ids, U64, (n,), "episode_ids")
-    given = sent_ids != 0
-    wrong = np.flatnonzero(given & (episode_ids != sent_ids))
-    if wrong.size:
-        raise _broken(f"columns.episode_ids[{wrong[0]}]",
-                      f"{episode_ids[wrong[0]]}, expected {sent_ids[wrong[0]]} (request order)")
+    raw_ids = columns.episode_ids
+    episode_ids = _array(raw_ids, U64, (n,), "episode_ids")
+    if raw_ids != sent_ids.tobytes():  # equal for every step: one memcmp
+        given = sent_ids != 0          # a reset's 0 rows created new episodes
+        wrong = np.flatnonzero(given & (episode_ids != sent_ids))
+        if wrong.size:
+            raise _broken(f"columns.episode_ids[{wrong[0]}]", f"{episode_ids[wrong[0]]}, "
+                          f"expected {sent_ids[wrong[0]]} (request order)")
     return Rows(
         episode_ids=episode_ids,
         observations=_array(columns.observations, F64, (n, observation_dim), "observations"),
@@ -97,7 +99,9 @@ def unpack(reply, sent_ids, observation_dim, kind):
 
 
 def _array(data, dtype, shape, name):
-    expected = int(np.prod(shape)) * dtype.itemsize
+    expected = dtype.itemsize
+    for size in shape:
+        expected *= size
     if len(data) != expected:
         raise _broken(f"columns.{name}", f"{len(data)} bytes, expected {expected} "
                       f"({'x'.join(map(str, shape))} {dtype.name})")
@@ -106,7 +110,7 @@ def _array(data, dtype, shape, name):
 
 def _flags(data, n, name):
     flags = _array(data, np.dtype(np.uint8), (n,), name)
-    if n and flags.max() > 1:
+    if data.translate(None, b"\x00\x01"):  # a byte other than 0 or 1
         row = int(np.argmax(flags > 1))
         raise _broken(f"columns.{name}[{row}]", f"{flags[row]}, expected 0 or 1")
     return flags.view(np.bool_)
