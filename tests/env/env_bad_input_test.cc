@@ -18,11 +18,13 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct BadStep {
   const char* name;
-  // Builds the bad request from a live gains episode, a live fin episode and
-  // a finished (truncated) gains episode.
+  // Builds the bad request (in the item form; the columnar runs pack it with
+  // ToColumns) from a live gains episode, a live fin episode and a finished
+  // (truncated) gains episode.
   std::function<v1::StepRequest(uint64_t gains, uint64_t fin, uint64_t done)> make;
   grpc::StatusCode code;
-  const char* field;  // must appear in the message
+  const char* field;         // must appear in the message (item form); nullptr: columns only
+  const char* column_field;  // the same for the columnar form; nullptr: items only
 };
 
 class EnvBadInput : public ::testing::Test {
@@ -92,7 +94,17 @@ class EnvBadInput : public ::testing::Test {
   uint64_t gains_ = 0, fin_ = 0, done_ = 0, bystander_ = 0;
 };
 
-TEST_F(EnvBadInput, StepRequests) {
+// The bad-input table through both wire forms (env.proto: per-episode items
+// and columns): the same rules and codes, each form naming its own fields.
+class EnvBadInputForms : public EnvBadInput, public ::testing::WithParamInterface<Form> {
+ protected:
+  bool columnar() const { return GetParam() == Form::kColumns; }
+};
+
+INSTANTIATE_TEST_SUITE_P(BothForms, EnvBadInputForms,
+                         ::testing::Values(Form::kItems, Form::kColumns), FormName);
+
+TEST_P(EnvBadInputForms, StepRequests) {
   using C = grpc::StatusCode;
   const auto with_action = [](uint64_t id, std::vector<double> a) {
     v1::StepRequest r;
@@ -109,54 +121,152 @@ TEST_F(EnvBadInput, StepRequests) {
   };
   const std::vector<BadStep> cases = {
       {"three gains", [&](auto g, auto, auto) { return after_good(with_action(g, {1, 0.01, 5})); },
-       C::INVALID_ARGUMENT, "steps[1].action: expected 4 values"},
+       C::INVALID_ARGUMENT, "steps[1].action: expected 4 values",
+       "columns.actions: 56 bytes is not 2 rows x 4 columns of float64"},
       {"five gains",
        [&](auto g, auto, auto) { return after_good(with_action(g, {1, 0.01, 5, -0.2, 1})); },
-       C::INVALID_ARGUMENT, "steps[1].action"},
+       C::INVALID_ARGUMENT, "steps[1].action", "columns.actions: 72 bytes is not 2 rows x 4"},
       {"no action", [&](auto g, auto, auto) { return after_good(with_action(g, {})); },
-       C::INVALID_ARGUMENT, "steps[1].action"},
+       C::INVALID_ARGUMENT, "steps[1].action", "columns.actions: 32 bytes is not 2 rows x 4"},
       {"fin episode given gains",
        [&](auto, auto f, auto) { return after_good(with_action(f, {1, 0.01, 5, -0.2})); },
-       C::INVALID_ARGUMENT, "steps[1].action: expected 1 values"},
+       C::INVALID_ARGUMENT, "steps[1].action: expected 1 values",
+       "is fin-mode (1 action), batch action_dim 4"},
       {"NaN gain",
        [&](auto g, auto, auto) { return after_good(with_action(g, {1, 0.01, kNaN, -0.2})); },
-       C::INVALID_ARGUMENT, "steps[1].action[2] (K_I): must be finite"},
+       C::INVALID_ARGUMENT, "steps[1].action[2] (K_I): must be finite",
+       "columns.actions[1][2]: nan is not finite (K_I"},
       {"infinite gain",
        [&](auto g, auto, auto) { return after_good(with_action(g, {kInf, 0.01, 5, -0.2})); },
-       C::INVALID_ARGUMENT, "steps[1].action[0] (K_DC)"},
+       C::INVALID_ARGUMENT, "steps[1].action[0] (K_DC)", "columns.actions[1][0]: inf is not finite"},
       {"-inf fin", [&](auto, auto f, auto) { return after_good(with_action(f, {-kInf})); },
-       C::INVALID_ARGUMENT, "steps[1].action[0] (delta_c)"},
+       C::INVALID_ARGUMENT, "steps[1].action[0] (delta_c)", nullptr},
+      {"-inf fin alone", [&](auto, auto f, auto) { return with_action(f, {-kInf}); },
+       C::INVALID_ARGUMENT, "steps[0].action[0] (delta_c)",
+       "columns.actions[0][0]: -inf is not finite (delta_c"},
       {"unknown id", [&](auto, auto, auto) { return after_good(StepAll({123456789})); },
-       C::NOT_FOUND, "steps[1].episode_id: episode 123456789 not found"},
+       C::NOT_FOUND, "steps[1].episode_id: episode 123456789 not found",
+       "columns.episode_ids[1]: episode 123456789 not found"},
       {"id 0", [&](auto, auto, auto) { return after_good(StepAll({0})); }, C::NOT_FOUND,
-       "steps[1].episode_id"},
+       "steps[1].episode_id", "columns.episode_ids[1]: episode 0 not found"},
       {"stale generation",
        [&](auto g, auto, auto) { return after_good(StepAll({g + (uint64_t{5} << 32)})); },
-       C::NOT_FOUND, "steps[1].episode_id"},
+       C::NOT_FOUND, "steps[1].episode_id", "columns.episode_ids[1]: episode"},
       {"duplicate id",
        [&](auto g, auto, auto) { return StepAll({g, bystander_, g}); }, C::INVALID_ARGUMENT,
-       "steps[2].episode_id: episode"},
+       "steps[2].episode_id: episode", "columns.episode_ids[2]: episode"},
       {"truncated episode", [&](auto, auto, auto d) { return after_good(StepAll({d})); },
-       C::FAILED_PRECONDITION, "steps[1].episode_id"},
+       C::FAILED_PRECONDITION, "steps[1].episode_id", "columns.episode_ids[1]: episode"},
       {"empty batch", [&](auto, auto, auto) { return v1::StepRequest{}; }, C::INVALID_ARGUMENT,
-       "steps: empty"},
+       "steps: empty", "columns.episode_ids: empty batch"},
       {"batch over the limit",
        [&](auto g, auto, auto) {
          std::vector<uint64_t> many(9, g);
          return StepAll(many);
        },
-       C::RESOURCE_EXHAUSTED, "steps: 9 items exceed the batch limit of 8"},
+       C::RESOURCE_EXHAUSTED, "steps: 9 items exceed the batch limit of 8",
+       "columns.episode_ids: 9 rows exceed the batch limit of 8"},
   };
   for (const auto& c : cases) {
+    const char* field = columnar() ? c.column_field : c.field;
+    if (field == nullptr) continue;
     SCOPED_TRACE(c.name);
-    const grpc::Status s = StepStatus(t_.stub(), c.make(gains_, fin_, done_));
-    ExpectStatus(s, c.code, c.field);
+    const v1::StepRequest items = c.make(gains_, fin_, done_);
+    const grpc::Status s = StepStatus(t_.stub(), InForm(items, GetParam()));
+    ExpectStatus(s, c.code, field);
     ExpectUntouched(c.name);
-    // The same through a Session stream: an in-band Error, the stream lives.
   }
 }
 
-TEST_F(EnvBadInput, ResetRequests) {
+// What only the columnar form can get wrong: the packing of its arrays.
+TEST_F(EnvBadInput, StepColumnShapes) {
+  using C = grpc::StatusCode;
+  const auto columns = [](std::vector<uint64_t> ids, uint32_t dim, std::vector<double> actions) {
+    v1::StepRequest r;
+    r.mutable_columns()->set_episode_ids(Packed(ids));
+    r.mutable_columns()->set_action_dim(dim);
+    r.mutable_columns()->set_actions(Packed(actions));
+    return r;
+  };
+  const std::vector<double> two_rows = {1.2, 0.01, 5, -0.25, 1.2, 0.01, 5, -0.25};
+  struct Case {
+    const char* name;
+    v1::StepRequest request;
+    grpc::StatusCode code;
+    std::string message;  // the whole message
+  };
+  std::vector<Case> cases = {
+      {"ids not whole uint64s",
+       [&] {
+         v1::StepRequest r = columns({bystander_, gains_}, 4, two_rows);
+         r.mutable_columns()->mutable_episode_ids()->resize(12);
+         return r;
+       }(),
+       C::INVALID_ARGUMENT,
+       "columns.episode_ids: 12 bytes is not a whole number of uint64 (8 bytes each)"},
+      {"fewer action rows than ids",
+       columns({bystander_, gains_, fin_}, 4, two_rows), C::INVALID_ARGUMENT,
+       "columns.actions: 64 bytes is not 3 rows x 4 columns of float64"},
+      {"action_dim 3", columns({bystander_, gains_}, 3, {1, 2, 3, 4, 5, 6}), C::INVALID_ARGUMENT,
+       "columns.action_dim: 3 is not an action size (4 (gains) or 1 (fin))"},
+      {"action_dim 0", columns({bystander_}, 0, {}), C::INVALID_ARGUMENT,
+       "columns.action_dim: 0 is not an action size (4 (gains) or 1 (fin))"},
+      {"gains episode in a fin batch", columns({fin_, gains_}, 1, {0.01, 0.02}),
+       C::INVALID_ARGUMENT,
+       "columns.episode_ids[1]: episode " + std::to_string(gains_) +
+           " is gains-mode (4 actions), batch action_dim 1"},
+      {"both forms",
+       [&] {
+         v1::StepRequest r = columns({bystander_}, 4, {1.2, 0.01, 5, -0.25});
+         *r.add_steps() = StepAll({gains_}).steps(0);
+         return r;
+       }(),
+       C::INVALID_ARGUMENT,
+       "steps, columns: both set (a request is either per-episode items or columns)"},
+      {"NaN in the last row",
+       columns({bystander_, gains_, fin_}, 4, {1, 0.01, 5, 0, 1, 0.01, 5, 0, 1, kNaN, 5, 0}),
+       C::INVALID_ARGUMENT,
+       "columns.actions[2][1]: nan is not finite (K_A; every action entry must be finite)"},
+      {"duplicate, whole message", columns({gains_, bystander_, gains_}, 4, [&] {
+         std::vector<double> a = two_rows;
+         a.insert(a.end(), two_rows.begin(), two_rows.begin() + 4);
+         return a;
+       }()),
+       C::INVALID_ARGUMENT,
+       "columns.episode_ids[2]: episode " + std::to_string(gains_) +
+           " appears more than once in the batch (also columns.episode_ids[0]); each episode "
+           "at most once per request"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const grpc::Status s = StepStatus(t_.stub(), c.request);
+    EXPECT_EQ(s.error_code(), c.code) << s.error_message();
+    EXPECT_EQ(s.error_message(), c.message);
+    ExpectUntouched(c.name);
+  }
+}
+
+// An item-form field path in the columnar form, as ToColumns packs the
+// request: "episodes[1].options.x" -> "columns.per_episode_options[1].x",
+// "episodes[1].episode_id" -> "columns.episode_ids[1]", "episodes: ..." ->
+// "columns.episode_ids: ...", "items exceed" -> "rows exceed".
+std::string ColumnPath(std::string field) {
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    if (const size_t at = field.find(from); at != std::string::npos) field.replace(at, from.size(), to);
+  };
+  if (field.rfind("episodes[", 0) == 0) {
+    const size_t close = field.find(']');
+    const std::string index = field.substr(9, close - 9);
+    const std::string rest = field.substr(close + 1);
+    if (rest.rfind(".options", 0) == 0) return "columns.per_episode_options[" + index + "]" + rest.substr(8);
+    if (rest.rfind(".episode_id", 0) == 0) return "columns.episode_ids[" + index + "]" + rest.substr(11);
+  }
+  replace("episodes:", "columns.episode_ids:");
+  replace("items exceed", "rows exceed");
+  return field;
+}
+
+TEST_P(EnvBadInputForms, ResetRequests) {
   using C = grpc::StatusCode;
   struct Case {
     const char* name;
@@ -224,7 +334,8 @@ TEST_F(EnvBadInput, ResetRequests) {
     req.add_episodes();  // a good new episode first: must not be created
     v1::EpisodeOptions* o = req.add_episodes()->mutable_options();
     c.edit(o);
-    ExpectStatus(ResetStatus(t_.stub(), req), C::INVALID_ARGUMENT, c.field);
+    ExpectStatus(ResetStatus(t_.stub(), InForm(req, GetParam())), C::INVALID_ARGUMENT,
+                 columnar() ? ColumnPath(c.field) : c.field);
     ExpectUntouched(c.name);
   }
 
@@ -252,7 +363,8 @@ TEST_F(EnvBadInput, ResetRequests) {
   };
   for (const auto& c : id_cases) {
     SCOPED_TRACE(c.name);
-    ExpectStatus(ResetStatus(t_.stub(), c.make()), c.code, c.field);
+    ExpectStatus(ResetStatus(t_.stub(), InForm(c.make(), GetParam())), c.code,
+                 columnar() ? ColumnPath(c.field) : c.field);
     ExpectUntouched(c.name);
   }
 }
@@ -289,61 +401,74 @@ TEST_F(EnvBadInput, BatchMessagesInFull) {
   ExpectUntouched("close over the limit");
 }
 
-TEST_F(EnvBadInput, SessionErrorsAreInBand) {
+TEST_P(EnvBadInputForms, SessionErrorsAreInBand) {
   SessionClient s(t_.stub());
-  const auto mine = s.ResetIds(NewEpisodes(2, Options(5)));
+  const auto mine = s.ResetIds(InForm(NewEpisodes(2, Options(5)), GetParam()));
   ASSERT_EQ(mine.size(), 2u);
   struct Case {
     const char* name;
-    v1::SessionRequest request;
+    v1::SessionRequest request;  // its step or reset is packed by ToColumns in the columnar runs
     grpc::StatusCode code;
     const char* field;
+    const char* column_field;
   };
   std::vector<Case> cases;
   {
     v1::SessionRequest r;
     *r.mutable_step() = StepAll(mine, {1, 2});
-    cases.push_back({"short action", r, grpc::StatusCode::INVALID_ARGUMENT, "steps[0].action"});
+    cases.push_back({"short action", r, grpc::StatusCode::INVALID_ARGUMENT, "steps[0].action",
+                     "columns.action_dim: 2 is not an action size"});
   }
   {
     v1::SessionRequest r;
     *r.mutable_step() = StepAll({mine[0], gains_});  // a unary episode
-    cases.push_back({"foreign id", r, grpc::StatusCode::NOT_FOUND, "steps[1].episode_id"});
+    cases.push_back({"foreign id", r, grpc::StatusCode::NOT_FOUND, "steps[1].episode_id",
+                     "columns.episode_ids[1]: episode"});
   }
   {
     v1::SessionRequest r;
     *r.mutable_reset() = NewEpisodes(5);  // 2 + 5 > 6 per session
     cases.push_back({"per-session limit", r, grpc::StatusCode::RESOURCE_EXHAUSTED,
-                     "episodes: creating 5 episodes would exceed the per-session limit of 6"});
+                     "episodes: creating 5 episodes would exceed the per-session limit of 6",
+                     "columns.episode_ids: creating 5 episodes would exceed the per-session "
+                     "limit of 6"});
   }
   {
     v1::SessionRequest r;
     r.mutable_reset()->add_episodes()->mutable_options()->set_substeps(0);
     cases.push_back({"bad option", r, grpc::StatusCode::INVALID_ARGUMENT,
-                     "episodes[0].options.substeps"});
+                     "episodes[0].options.substeps", "columns.per_episode_options[0].substeps"});
   }
   {
     v1::SessionRequest r;
     r.mutable_reset()->add_episodes();
     r.mutable_reset()->add_episodes()->mutable_options()->set_alpha_limit_deg(0);
     cases.push_back({"bad divergence option", r, grpc::StatusCode::INVALID_ARGUMENT,
-                     "episodes[1].options.alpha_limit_deg: 0 is outside [1, 180]"});
+                     "episodes[1].options.alpha_limit_deg: 0 is outside [1, 180]",
+                     "columns.per_episode_options[1].alpha_limit_deg: 0 is outside [1, 180]"});
   }
   {
     v1::SessionRequest r;
-    cases.push_back({"no kind", r, grpc::StatusCode::INVALID_ARGUMENT, "kind: not set"});
+    cases.push_back({"no kind", r, grpc::StatusCode::INVALID_ARGUMENT, "kind: not set",
+                     "kind: not set"});
   }
   {
     v1::SessionRequest r;
     r.mutable_step();
-    cases.push_back({"empty step", r, grpc::StatusCode::INVALID_ARGUMENT, "steps: empty"});
+    cases.push_back({"empty step", r, grpc::StatusCode::INVALID_ARGUMENT, "steps: empty",
+                     "columns.episode_ids: empty batch"});
   }
   for (auto& c : cases) {
     SCOPED_TRACE(c.name);
+    if (columnar() && c.request.has_step()) *c.request.mutable_step() = ToColumns(c.request.step());
+    if (columnar() && c.request.has_reset()) {
+      *c.request.mutable_reset() = ToColumns(c.request.reset());
+    }
+    const std::string field = columnar() ? c.column_field : c.field;
     const auto resp = s.Call(c.request);
     ASSERT_TRUE(resp.has_error());
     EXPECT_EQ(resp.error().code(), static_cast<int>(c.code)) << resp.error().message();
-    EXPECT_NE(resp.error().message().find(c.field), std::string::npos) << resp.error().message();
+    EXPECT_NE(resp.error().message().find(field), std::string::npos) << resp.error().message();
     // The stream lives on and its episodes were not stepped.
     const auto ok = s.Call([&] {
       v1::SessionRequest r;
@@ -352,11 +477,91 @@ TEST_F(EnvBadInput, SessionErrorsAreInBand) {
     }());
     EXPECT_TRUE(ok.has_spec());
   }
-  const auto st = s.Step(StepAll(mine));
+  const auto st = s.Step(InForm(StepAll(mine), GetParam()));
   ASSERT_TRUE(st.has_step());
-  EXPECT_EQ(st.step().results(0).state().step(), 1u);
+  const auto rows = Rows(st.step(), columnar());
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].state().step(), 1u);
   EXPECT_TRUE(s.End().ok());
   ExpectUntouched("after the session");
+}
+
+// What only the columnar form can get wrong at reset: the packing of its
+// arrays, the per-episode options' count and one action mode per batch.
+TEST_F(EnvBadInput, ResetColumnShapes) {
+  using C = grpc::StatusCode;
+  const auto columns = [](std::vector<uint64_t> ids) {
+    v1::ResetRequest r;
+    r.mutable_columns()->set_episode_ids(Packed(ids));
+    return r;
+  };
+  v1::EpisodeOptions fin;
+  fin.set_action_mode(v1::ACTION_MODE_FIN);
+  struct Case {
+    const char* name;
+    v1::ResetRequest request;
+    grpc::StatusCode code;
+    std::string message;  // the whole message
+  };
+  std::vector<Case> cases;
+  {
+    v1::ResetRequest r = columns({0, 0});
+    r.mutable_columns()->mutable_episode_ids()->push_back('x');
+    cases.push_back({"ids not whole uint64s", r, C::INVALID_ARGUMENT,
+                     "columns.episode_ids: 17 bytes is not a whole number of uint64 (8 bytes "
+                     "each)"});
+  }
+  {
+    v1::ResetRequest r = columns({0, 0, 0});
+    *r.mutable_columns()->add_per_episode_options() = Options(1);
+    *r.mutable_columns()->add_per_episode_options() = Options(2);
+    cases.push_back({"per-episode options for 2 of 3 rows", r, C::INVALID_ARGUMENT,
+                     "columns.per_episode_options: 2 entries for 3 rows (send none and "
+                     "`options` for every row, or one per row)"});
+  }
+  {
+    v1::ResetRequest r = columns({0, gains_});
+    r.mutable_columns()->set_seeds(Packed(std::vector<uint64_t>{7}));
+    cases.push_back({"one seed for 2 rows", r, C::INVALID_ARGUMENT,
+                     "columns.seeds: 8 bytes is not 2 rows of uint64"});
+  }
+  {
+    v1::ResetRequest r = columns({0, 0, 0});
+    *r.mutable_columns()->add_per_episode_options() = Options(1);
+    *r.mutable_columns()->add_per_episode_options() = Options(2);
+    *r.mutable_columns()->add_per_episode_options() = fin;
+    cases.push_back({"mixed action modes", r, C::INVALID_ARGUMENT,
+                     "columns.per_episode_options[2].action_mode: fin, but row 0 is gains (the "
+                     "rows of a columnar batch share one observation size; reset each mode in "
+                     "its own batch)"});
+  }
+  {
+    v1::ResetRequest r = columns({0, 0});
+    r.mutable_columns()->mutable_options()->set_substeps(0);
+    cases.push_back({"bad shared option", r, C::INVALID_ARGUMENT,
+                     "columns.options.substeps: 0 is outside [1, 1000]"});
+  }
+  {
+    v1::ResetRequest r = columns({0});
+    r.add_episodes();
+    cases.push_back({"both forms", r, C::INVALID_ARGUMENT,
+                     "episodes, columns: both set (a request is either per-episode items or "
+                     "columns)"});
+  }
+  {
+    v1::ResetRequest r = columns({gains_, 0, gains_});
+    cases.push_back({"duplicate, whole message", r, C::INVALID_ARGUMENT,
+                     "columns.episode_ids[2]: episode " + std::to_string(gains_) +
+                         " appears more than once in the batch (also columns.episode_ids[0]); "
+                         "each episode at most once per request"});
+  }
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const grpc::Status s = ResetStatus(t_.stub(), c.request);
+    EXPECT_EQ(s.error_code(), c.code) << s.error_message();
+    EXPECT_EQ(s.error_message(), c.message);
+    ExpectUntouched(c.name);
+  }
 }
 
 TEST_F(EnvBadInput, OversizedMessageIsRefusedByGrpc) {

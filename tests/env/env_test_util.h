@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -98,9 +99,15 @@ inline v1::StepRequest StepAll(const std::vector<uint64_t>& ids,
   return r;
 }
 
+// The episode ids of a reply of either form.
 inline std::vector<uint64_t> Ids(const v1::ResetResponse& r) {
   std::vector<uint64_t> ids;
   for (const auto& e : r.episodes()) ids.push_back(e.episode_id());
+  for (size_t i = 0; i < r.columns().episode_ids().size() / sizeof(uint64_t); ++i) {
+    uint64_t id;
+    std::memcpy(&id, r.columns().episode_ids().data() + i * sizeof id, sizeof id);
+    ids.push_back(id);
+  }
   return ids;
 }
 
@@ -243,6 +250,126 @@ inline void ExpectSameResult(const v1::EpisodeResult& a, const v1::EpisodeResult
   EXPECT_TRUE(BitEqual(x.x_i(), y.x_i()));
   EXPECT_TRUE(BitEqual(x.az_cmd(), y.az_cmd()));
   EXPECT_EQ(x.step(), y.step());
+}
+
+// The columnar form (env.proto, "Columnar batches") of the tests' requests
+// and replies, so that one table of cases runs through both forms.
+enum class Form { kItems, kColumns };
+
+inline std::string FormName(const ::testing::TestParamInfo<Form>& info) {
+  return info.param == Form::kItems ? "Items" : "Columns";
+}
+
+template <class T>
+std::string Packed(const std::vector<T>& values) {
+  return std::string(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
+}
+
+template <class T>
+T Unpacked(const std::string& bytes, size_t index) {
+  T v;
+  EXPECT_LE((index + 1) * sizeof(T), bytes.size());
+  if ((index + 1) * sizeof(T) <= bytes.size()) {
+    std::memcpy(&v, bytes.data() + index * sizeof(T), sizeof(T));
+  }
+  return v;
+}
+
+// Items -> columns: the ids packed; action_dim the first item's action size;
+// the actions of every item concatenated (so ragged items give a matrix of
+// the wrong size, as a client packing them would).
+inline v1::StepRequest ToColumns(const v1::StepRequest& items, bool with_state = true) {
+  v1::StepRequest r;
+  auto* c = r.mutable_columns();
+  std::vector<uint64_t> ids;
+  std::vector<double> actions;
+  for (const auto& s : items.steps()) {
+    ids.push_back(s.episode_id());
+    actions.insert(actions.end(), s.action().begin(), s.action().end());
+  }
+  c->set_episode_ids(Packed(ids));
+  c->set_action_dim(items.steps_size() > 0 ? items.steps(0).action_size() : 4);
+  c->set_actions(Packed(actions));
+  c->set_with_state(with_state);
+  return r;
+}
+
+// Items -> columns: the ids packed, every item's options as per_episode_options.
+inline v1::ResetRequest ToColumns(const v1::ResetRequest& items, bool with_state = true) {
+  v1::ResetRequest r;
+  auto* c = r.mutable_columns();
+  std::vector<uint64_t> ids;
+  for (const auto& e : items.episodes()) {
+    ids.push_back(e.episode_id());
+    *c->add_per_episode_options() = e.options();
+  }
+  c->set_episode_ids(Packed(ids));
+  c->set_with_state(with_state);
+  return r;
+}
+
+template <class Request>
+Request InForm(const Request& items, Form form) {
+  return form == Form::kItems ? items : ToColumns(items);
+}
+
+// Row `row` of a columnar reply as the EpisodeResult the item form gives
+// (state only if the reply has states; seed and options only at reset).
+inline v1::EpisodeResult ColumnRow(const v1::ResultColumns& c, int row) {
+  v1::EpisodeResult r;
+  r.set_episode_id(Unpacked<uint64_t>(c.episode_ids(), row));
+  for (uint32_t k = 0; k < c.observation_dim(); ++k) {
+    r.add_observation(Unpacked<double>(c.observations(), row * c.observation_dim() + k));
+  }
+  r.set_reward(Unpacked<double>(c.rewards(), row));
+  const uint8_t term = Unpacked<uint8_t>(c.terminated(), row);
+  const uint8_t trunc = Unpacked<uint8_t>(c.truncated(), row);
+  EXPECT_LE(term, 1);
+  EXPECT_LE(trunc, 1);
+  r.set_terminated(term != 0);
+  r.set_truncated(trunc != 0);
+  if (c.state_dim() == 13) {
+    const auto at = [&](int k) { return Unpacked<double>(c.states(), row * 13 + k); };
+    auto* s = r.mutable_state();
+    s->set_t(at(0));
+    s->set_alpha(at(1));
+    s->set_q(at(2));
+    s->set_theta(at(3));
+    s->set_mach(at(4));
+    s->set_h(at(5));
+    s->set_delta(at(6));
+    s->set_delta_dot(at(7));
+    s->set_az(at(8));
+    s->set_az_ref(at(9));
+    s->set_x_i(at(10));
+    s->set_az_cmd(at(11));
+    EXPECT_EQ(at(12), std::floor(at(12)));
+    s->set_step(static_cast<uint32_t>(at(12)));
+  }
+  if (!c.seeds().empty()) r.set_seed(Unpacked<uint64_t>(c.seeds(), row));
+  if (row < c.options_size()) *r.mutable_options() = c.options(row);
+  return r;
+}
+
+// The rows of a reply in the item form, whichever form it came in.
+inline std::vector<v1::EpisodeResult> Rows(const google::protobuf::RepeatedPtrField<v1::EpisodeResult>& items,
+                                           const v1::ResultColumns& columns, bool columnar) {
+  std::vector<v1::EpisodeResult> rows;
+  if (columnar) {
+    EXPECT_EQ(items.size(), 0) << "a columnar request is answered in columns only";
+    EXPECT_EQ(columns.episode_ids().size(), columns.rows() * sizeof(uint64_t));
+    for (uint32_t i = 0; i < columns.rows(); ++i) rows.push_back(ColumnRow(columns, static_cast<int>(i)));
+  } else {
+    EXPECT_EQ(columns.rows(), 0u) << "a per-episode request is answered in items only";
+    rows.assign(items.begin(), items.end());
+  }
+  return rows;
+}
+inline std::vector<v1::EpisodeResult> Rows(const v1::StepResponse& r, bool columnar) {
+  return Rows(r.results(), r.columns(), columnar);
+}
+inline std::vector<v1::EpisodeResult> Rows(const v1::ResetResponse& r, bool columnar) {
+  return Rows(r.episodes(), r.columns(), columnar);
 }
 
 }  // namespace aeropilot::env::testing
