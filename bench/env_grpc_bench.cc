@@ -3,7 +3,8 @@
 //   unary Stats (the floor of a call: no stepping), unary Step of 1 episode
 //   (with p50/p99 latency), unary Step batches of 1,
 //   16, 256 and 4096 episodes, Session streams (1 episode for latency; batched,
-//   1 and 2 streams).
+//   1 and 2 streams), and the same Session batches in the columnar form
+//   (packed arrays; with the full state, and one case without).
 // Prints a table and the ratio of the best gRPC path to in-process stepping.
 //
 //   env_grpc_bench [--seconds S] [--rounds R] [--target HOST:PORT] [--threads N]
@@ -15,8 +16,8 @@
 // all other cases (round 1: every case, round 2: every case, ...), so that
 // load from other processes on a shared machine falls on all cases alike and
 // the ratios stay fair; the figures are totals over all slices. All cases
-// hold their episodes at once (~21,000): an external --target needs
-// --max-episodes 32768. "cpu us/step"
+// hold their episodes at once (~46,000): an external --target needs
+// --max-episodes 65536. "cpu us/step"
 // is this process's CPU time (client plus in-process server) per env-step, a
 // figure that other load hardly changes. --only keeps the in-process cases
 // and the gRPC cases whose name contains SUBSTRING.
@@ -26,11 +27,13 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <memory>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include <google/protobuf/arena.h>
@@ -354,6 +357,120 @@ class SessionBatch final : public Case {
   std::vector<std::unique_ptr<Stream>> streams_;
 };
 
+// The columnar form of SessionBatch (env.proto, "Columnar batches"): ids and
+// actions as packed arrays, results as packed columns (with the full state
+// unless `with_state` is false), re-Reset every 200 steps with one shared
+// options message. The client copies the observations, rewards and flags
+// out of the reply, as a vectorised environment hands them on.
+class SessionColumns final : public Case {
+ public:
+  SessionColumns(v1::EnvService::Stub& stub, int streams, int n, bool with_state)
+      : Case("Session columns " + std::to_string(streams) +
+             (streams > 1 ? " streams x " : " stream x ") + std::to_string(n) +
+             (with_state ? "" : " (no state)")) {
+    for (int s = 0; s < streams; ++s) {
+      streams_.push_back(std::make_unique<Stream>(stub, n, with_state));
+    }
+  }
+  ~SessionColumns() override {
+    for (auto& s : streams_) s->End();
+  }
+  int64_t Run(double seconds) override {
+    if (streams_.size() == 1) return streams_[0]->Run(seconds);
+    std::vector<int64_t> steps(streams_.size(), 0);
+    std::vector<std::thread> threads;
+    for (size_t i = 0; i < streams_.size(); ++i) {
+      threads.emplace_back([&, i] { steps[i] = streams_[i]->Run(seconds); });
+    }
+    for (auto& t : threads) t.join();
+    int64_t total = 0;
+    for (int64_t s : steps) total += s;
+    return total;
+  }
+
+ private:
+  class Stream {
+   public:
+    Stream(v1::EnvService::Stub& stub, int n, bool with_state)
+        : arena_(ArenaOptions()), observations_(n * 3), rewards_(n), done_(n) {
+      stream_ = stub.Session(&ctx_);
+      v1::SessionRequest req;
+      req.set_request_id(++rid_);
+      auto* reset = req.mutable_reset()->mutable_columns();
+      reset->set_episode_ids(std::string(n * sizeof(uint64_t), '\0'));
+      v1::SessionResponse resp;
+      if (!stream_->Write(req) || !stream_->Read(&resp) || !resp.has_reset()) {
+        Fail("Session columns Reset", resp.error().message());
+      }
+      const std::string& ids = resp.reset().columns().episode_ids();
+      auto* step = step_.mutable_step()->mutable_columns();
+      step->set_episode_ids(ids);
+      step->set_action_dim(static_cast<uint32_t>(kGains.size()));
+      std::vector<double> actions;
+      for (int i = 0; i < n; ++i) actions.insert(actions.end(), kGains.begin(), kGains.end());
+      step->set_actions(std::string(reinterpret_cast<const char*>(actions.data()),
+                                    actions.size() * sizeof(double)));
+      step->set_with_state(with_state);
+      reset_.mutable_reset()->mutable_columns()->set_episode_ids(ids);
+      reset_.mutable_reset()->mutable_columns()->set_with_state(with_state);
+    }
+    int64_t Run(double seconds) {
+      int64_t steps = 0;
+      const auto end = Deadline(seconds);
+      while (Clock::now() < end) {
+        if (++k_ > kEpisodeSteps) {
+          k_ = 1;
+          reset_.set_request_id(++rid_);
+          Exchange(reset_);
+        }
+        step_.set_request_id(++rid_);
+        const v1::SessionResponse* r = Exchange(step_);
+        if (!r->has_step()) Fail("Session columns Step", r->error().message());
+        const v1::ResultColumns& c = r->step().columns();
+        if (c.observations().size() != observations_.size() * sizeof(double)) {
+          Fail("Session columns Step", "observations of the wrong size");
+        }
+        std::memcpy(observations_.data(), c.observations().data(), c.observations().size());
+        std::memcpy(rewards_.data(), c.rewards().data(), c.rewards().size());
+        std::memcpy(done_.data(), c.terminated().data(), c.terminated().size());
+        steps += c.rows();
+      }
+      return steps;
+    }
+    void End() {
+      stream_->WritesDone();
+      v1::SessionResponse extra;
+      while (stream_->Read(&extra)) {
+      }
+      stream_->Finish().IgnoreError();
+    }
+
+   private:
+    static google::protobuf::ArenaOptions ArenaOptions() {
+      google::protobuf::ArenaOptions o;
+      o.start_block_size = 16 << 10;
+      o.max_block_size = 1 << 20;
+      return o;
+    }
+    const v1::SessionResponse* Exchange(const v1::SessionRequest& request) {
+      arena_.Reset();
+      auto* r = google::protobuf::Arena::CreateMessage<v1::SessionResponse>(&arena_);
+      if (!stream_->Write(request) || !stream_->Read(r)) Fail("Session", "stream broken");
+      return r;
+    }
+
+    grpc::ClientContext ctx_;
+    std::unique_ptr<grpc::ClientReaderWriter<v1::SessionRequest, v1::SessionResponse>> stream_;
+    google::protobuf::Arena arena_;
+    v1::SessionRequest step_, reset_;
+    std::vector<double> observations_, rewards_;
+    std::vector<uint8_t> done_;
+    uint64_t rid_ = 0;
+    int k_ = 0;
+  };
+  std::vector<std::unique_ptr<Stream>> streams_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -386,7 +503,7 @@ int main(int argc, char** argv) {
     env::EnvServerConfig config;
     config.address = "127.0.0.1:0";
     config.threads = threads;
-    config.limits.max_episodes = 1 << 16;  // all cases hold ~21,000 episodes at once
+    config.limits.max_episodes = 1 << 16;  // all cases hold ~46,000 episodes at once
     server = std::make_unique<env::EnvServer>(config);
     if (const absl::Status started = server->Start(); !started.ok()) {
       Fail("server start", std::string(started.message()));
@@ -419,6 +536,15 @@ int main(int argc, char** argv) {
     const std::string name = "Session " + std::to_string(streams) +
                              (streams > 1 ? " streams x " : " stream x ") + std::to_string(n);
     if (wanted(name)) cases.push_back(std::make_unique<SessionBatch>(*stub, streams, n));
+  }
+  for (auto [streams, n, with_state] : std::vector<std::tuple<int, int, bool>>{
+           {1, 256, true}, {1, 4096, true}, {2, 2048, true}, {2, 4096, true}, {2, 4096, false}}) {
+    const std::string name = "Session columns " + std::to_string(streams) +
+                             (streams > 1 ? " streams x " : " stream x ") + std::to_string(n) +
+                             (with_state ? "" : " (no state)");
+    if (wanted(name)) {
+      cases.push_back(std::make_unique<SessionColumns>(*stub, streams, n, with_state));
+    }
   }
 
   std::printf("env_grpc_bench: target %s%s, %d hardware threads, %d worker threads, %.1f s per "

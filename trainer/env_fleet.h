@@ -8,6 +8,12 @@
 // Slots are numbered worker-major (worker w, slot k: w * episodes_per_worker
 // + k); every pass over slots is in that order, so a run whose streams never
 // break is reproducible.
+//
+// On the wire every Reset and Step is columnar (env.proto, "Columnar
+// batches"): ids, actions and results travel as packed arrays, not one
+// message per episode. The callbacks still see one v1::EpisodeResult per
+// episode, filled from its row of the reply (the same values bit for bit as
+// the per-episode form gives) into one message the fleet reuses.
 #pragma once
 
 #include <chrono>
@@ -88,6 +94,11 @@ class EnvFleet {
     std::vector<Slot> slots;
     bool up = false;
     bool sent = false;
+    std::vector<uint64_t> sent_ids;  // the ids of the step in flight, in row order
+    // Reused across steps (their buffers keep their capacity).
+    v1::SessionRequest step_request;
+    v1::SessionResponse step_response;
+    std::vector<double> actions;
     Clock::time_point retry_at;
     double backoff_s = 0.5;
   };
@@ -100,6 +111,8 @@ class EnvFleet {
 
   FleetOptions options_;
   std::vector<Worker> workers_;
+  v1::EpisodeResult row_;  // the row handed to the callbacks
+  google::protobuf::RepeatedField<double> action_;  // what action_of fills
   int64_t in_flight_ = 0, abandoned_ = 0, reconnects_ = 0;
   absl::Status last_connect_error_;
 };
