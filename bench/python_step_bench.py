@@ -15,9 +15,9 @@ free loopback port and stops it at the end. Prints Markdown tables:
     (what the wrapper costs on top of gRPC);
   - VectorAirframeEnv env-steps/s for each --num-envs (one Session stream each), in the
     per-episode and the columnar form of the batch, with this process's and the server's
-    CPU per env-step, beside the C++ client's Session stream of the same size on the same
-    server (bench/env_grpc_bench --target, run between the rounds; --cxx-bench none skips
-    it). All cases are open at once and stepped in --rounds interleaved slices, so that
+    CPU per env-step, beside the C++ client's Session stream of the same size and form on
+    the same server (bench/env_grpc_bench --target, run between the rounds; --cxx-bench
+    none skips it). All cases are open at once and stepped in --rounds interleaved slices, so that
     the machine's drifting load falls on all alike; each figure is the median of the
     rounds. Auto-resets (every 201st step) are included;
   - with --profile N, cProfile's functions by own time for the columnar loop at N envs;
@@ -223,26 +223,30 @@ class VectorCase:
         self.venv.close()
 
 
-_CXX_SESSION = re.compile(r"^Session (\d+) streams? x (\d+)(.*)$")
+# "Session 1 stream x 256" (per-episode) and "Session columns 1 stream x 256".
+_CXX_SESSION = re.compile(r"^Session (columns )?(\d+) streams? x (\d+)$")
 
 
-def cxx_session_cases(binary, target, seconds, proc, sizes):
-    """One run of bench/env_grpc_bench's Session cases against ``target``:
-    {name: (episodes, env-steps/s, client CPU us/step)} for 1-stream cases of
-    ``sizes``, and the server's CPU over the run."""
+def cxx_session_case(binary, target, seconds, proc, form, n):
+    """One run of bench/env_grpc_bench's one-stream Session case of ``form``
+    and ``n`` episodes against ``target``, alone (so that the server's CPU over
+    the run is that case's, its set-up included): (env-steps/s, client CPU
+    us/step, server CPU us/step or None), or None if the bench has no such case."""
+    name = (f"Session columns 1 stream x {n}" if form == "columns"
+            else f"Session 1 stream x {n}")
     with tempfile.NamedTemporaryFile(suffix=".json") as out:
         s0 = server_cpu_s(proc)
-        subprocess.run([str(binary), "--target", target, "--only", "Session 1 stream x",
+        subprocess.run([str(binary), "--target", target, "--only", name,
                         "--seconds", str(seconds), "--rounds", "1", "--json", out.name],
                        check=True, stdout=subprocess.DEVNULL)
         spent = None if s0 is None else server_cpu_s(proc) - s0
         report = json.load(open(out.name))
-    cases = {}
-    for case in report["cases"]:
-        m = _CXX_SESSION.match(case["name"])
-        if m and int(m.group(1)) == 1 and int(m.group(2)) in sizes and case["steps_per_s"] > 0:
-            cases[case["name"]] = (int(m.group(2)), case["steps_per_s"], case["cpu_us_per_step"])
-    return cases, spent, report
+    case = next((c for c in report["cases"] if c["name"] == name), None)
+    if case is None or case["steps_per_s"] <= 0:
+        return None
+    steps = case["steps_per_s"] * seconds
+    return (case["steps_per_s"], case["cpu_us_per_step"],
+            None if spent is None else spent / steps * 1e6)
 
 
 def vector_table(target, proc, args):
@@ -257,7 +261,8 @@ def vector_table(target, proc, args):
     if cxx is not None and not cxx.exists():
         print(f"({cxx} not built: no C++ figures)")
         cxx = None
-    cxx_rates, cxx_cpu, cxx_server = {}, {}, []
+    cxx_rates, cxx_cpu, cxx_server = {}, {}, {}
+    cxx_keys = [(form, n) for n in sizes for form in forms]
     try:
         for case in cases:
             case.slice(0.2)  # warm up
@@ -266,41 +271,50 @@ def vector_table(target, proc, args):
         for _ in range(args.rounds):
             for case in cases:
                 case.slice(slice_s)
-            if cxx is not None:
-                found, spent, _ = cxx_session_cases(cxx, target, slice_s, proc, sizes)
-                for name, (n, rate, cpu) in found.items():
-                    cxx_rates.setdefault(name, []).append(rate)
-                    cxx_cpu.setdefault(name, []).append(cpu)
-                cxx_server.append(spent)
+            for key in list(cxx_keys) if cxx is not None else []:
+                found = cxx_session_case(cxx, target, slice_s, proc, *key)
+                if found is None:
+                    cxx_keys.remove(key)  # not a case of this bench
+                    continue
+                for table, value in zip((cxx_rates, cxx_cpu, cxx_server), found):
+                    table.setdefault(key, []).append(value)
     finally:
         for case in cases:
             case.close()
 
     print("\n| path | num_envs | env-steps/s (median) | rounds | client CPU us/step "
-          "| server CPU us/step | vs C++ Session |")
-    print("|---|---|---|---|---|---|---|")
-    cxx_by_n = {}
-    for name, rates in cxx_rates.items():
-        n = int(_CXX_SESSION.match(name).group(2))
-        if np.median(rates) > cxx_by_n.get(n, (None, 0))[1]:
-            cxx_by_n[n] = (name, float(np.median(rates)))
+          "| server CPU us/step | vs C++, same form: wall | per CPU |")
+    print("|---|---|---|---|---|---|---|---|")
+
+    def cxx_figures(form, n):
+        """(rate, client CPU, server CPU or None) medians of the C++ case, or None."""
+        if (form, n) not in cxx_rates:
+            return None
+        server = cxx_server[(form, n)]
+        return (float(np.median(cxx_rates[(form, n)])), float(np.median(cxx_cpu[(form, n)])),
+                None if None in server else float(np.median(server)))
+
     for n in sizes:
         for case in (c for c in cases if c.num_envs == n):
-            rate = float(np.median(case.rates))
-            server_us = (f"{case.server_cpu / case.steps * 1e6:.2f}" if proc is not None else "-")
-            ratio = (f"{100 * rate / cxx_by_n[n][1]:.0f} %" if n in cxx_by_n else "-")
+            rate, client = float(np.median(case.rates)), case.cpu / case.steps * 1e6
+            server = case.server_cpu / case.steps * 1e6 if proc is not None else None
+            ref = cxx_figures(case.form, n)
+            wall = f"{100 * rate / ref[0]:.0f} %" if ref else "-"
+            per_cpu = (f"{100 * (ref[1] + ref[2]) / (client + server):.0f} %"
+                       if ref and ref[2] is not None and server is not None else "-")
             print(f"| Python VectorAirframeEnv, {case.form} | {n} | {rate:,.0f} | "
-                  f"{' / '.join(f'{r:,.0f}' for r in case.rates)} | "
-                  f"{case.cpu / case.steps * 1e6:.2f} | {server_us} | {ratio} |", flush=True)
-        for name, rates in sorted(cxx_rates.items()):
-            if int(_CXX_SESSION.match(name).group(2)) == n:
-                print(f"| C++ env_grpc_bench `{name}` | {n} | {np.median(rates):,.0f} | "
-                      f"{' / '.join(f'{r:,.0f}' for r in rates)} | "
-                      f"{np.median(cxx_cpu[name]):.2f} | - | "
-                      f"{'(reference)' if name == cxx_by_n[n][0] else ''} |", flush=True)
-    spent = [s for s in cxx_server if s is not None]
-    if spent:
-        print(f"\n(server CPU over the C++ runs, set-up included: {sum(spent):.2f} s)")
+                  f"{' / '.join(f'{r:,.0f}' for r in case.rates)} | {client:.2f} | "
+                  f"{'-' if server is None else f'{server:.2f}'} | {wall} | {per_cpu} |",
+                  flush=True)
+        for form in forms:
+            ref = cxx_figures(form, n)
+            if ref:
+                print(f"| C++ env_grpc_bench Session, {form} | {n} | {ref[0]:,.0f} | "
+                      f"{' / '.join(f'{r:,.0f}' for r in cxx_rates[(form, n)])} | "
+                      f"{ref[1]:.2f} | {'-' if ref[2] is None else f'{ref[2]:.2f}'} | | |",
+                      flush=True)
+    print("\n(per CPU: the C++ case's client + server CPU per env-step over the Python "
+          "case's, i.e. the Python throughput for the CPU the C++ client needs)")
 
 
 def profile_columns(target, num_envs, seconds, out_path):
