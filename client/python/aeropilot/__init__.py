@@ -3,10 +3,11 @@
 ``AirframeEnv`` is one episode as a ``gymnasium.Env`` (registered as
 ``aeropilot/Airframe-v0`` and ``aeropilot/AirframeFin-v0`` by ``import
 aeropilot``), ``VectorAirframeEnv`` many episodes over one ``Session`` stream as
-a ``gymnasium.vector.VectorEnv`` (with step_async/step_wait and EnvPool-style
-send/recv), ``get_spec`` the server's description of spaces, options and
-limits, ``Policy`` a trained actor loaded from a checkpoint and ``fly_policy``
-one episode flown with it. Server errors are raised as ``EnvError``
+a ``gymnasium.vector.VectorEnv`` (numpy arrays in and out in the columnar form
+of the batch, with step_async/step_wait and EnvPool-style send/recv),
+``get_spec`` the server's description of spaces, options and limits,
+``Policy`` a trained actor loaded from a checkpoint and ``fly_policy`` one
+episode flown with it. Server errors are raised as ``EnvError``
 (``InvalidArgumentError`` for bad input). Usage: docs/python.md.
 """
 import os as _os
