@@ -55,11 +55,14 @@ constexpr int kEpisodeSteps = 200;  // a client re-Resets its batch this often
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
-double ProcessCpuSeconds() {
+// This process's CPU time: user plus system (the kernel's share: syscalls,
+// the loopback socket's copies, thread wake-ups).
+double ProcessCpuSeconds(double* system = nullptr) {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
-         u.ru_stime.tv_usec * 1e-6;
+  const double sys = u.ru_stime.tv_sec + u.ru_stime.tv_usec * 1e-6;
+  if (system) *system = sys;
+  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + sys;
 }
 
 Clock::time_point Deadline(double seconds) {
@@ -105,20 +108,23 @@ class Case {
 
   // Runs for about `seconds`; adds to the totals.
   void Slice(double seconds) {
-    const double cpu0 = ProcessCpuSeconds();
+    double sys0 = 0, sys1 = 0;
+    const double cpu0 = ProcessCpuSeconds(&sys0);
     const auto t0 = Clock::now();
     steps_ += Run(seconds);
     seconds_ += Seconds(Clock::now() - t0);
-    cpu_ += ProcessCpuSeconds() - cpu0;
+    cpu_ += ProcessCpuSeconds(&sys1) - cpu0;
+    sys_ += sys1 - sys0;
   }
 
   void ResetTotals() {
-    steps_ = seconds_ = cpu_ = 0;
+    steps_ = seconds_ = cpu_ = sys_ = 0;
     call_us_.clear();
   }
 
   double steps_per_s() const { return seconds_ > 0 ? steps_ / seconds_ : 0; }
   double cpu_us_per_step() const { return steps_ > 0 ? cpu_ / steps_ * 1e6 : 0; }
+  double system_share() const { return cpu_ > 0 ? sys_ / cpu_ : 0; }
   bool has_latency() const { return latency_ && !call_us_.empty(); }
   double Percentile(double p) const {
     std::vector<double> v = call_us_;
@@ -142,7 +148,7 @@ class Case {
  private:
   std::string name_;
   bool latency_;
-  double steps_ = 0, seconds_ = 0, cpu_ = 0;
+  double steps_ = 0, seconds_ = 0, cpu_ = 0, sys_ = 0;
   std::vector<double> call_us_;
 };
 
@@ -566,15 +572,17 @@ int main(int argc, char** argv) {
 
   // "per CPU": in-process CPU per step over this case's, i.e. the throughput
   // this path reaches with the same CPU as in-process stepping on one thread.
-  std::printf("%-28s %12s %9s %11s %8s\n", "case", "env-steps/s", "us/step", "cpu us/step",
-              "per CPU");
+  // "sys": the kernel's share of the case's CPU time.
+  std::printf("%-44s %12s %9s %11s %8s %5s\n", "case", "env-steps/s", "us/step", "cpu us/step",
+              "per CPU", "sys");
   for (const auto& c : cases) {
     if (c->steps_per_s() > 0) {
-      std::printf("%-28s %12.0f %9.3f %11.3f %7.0f%%", c->name().c_str(), c->steps_per_s(),
-                  1e6 / c->steps_per_s(), c->cpu_us_per_step(),
-                  100 * cases[0]->cpu_us_per_step() / c->cpu_us_per_step());
+      std::printf("%-44s %12.0f %9.3f %11.3f %7.0f%% %4.0f%%", c->name().c_str(),
+                  c->steps_per_s(), 1e6 / c->steps_per_s(), c->cpu_us_per_step(),
+                  100 * cases[0]->cpu_us_per_step() / c->cpu_us_per_step(),
+                  100 * c->system_share());
     } else {
-      std::printf("%-28s %12s %9s %11s %8s", c->name().c_str(), "-", "-", "-", "-");
+      std::printf("%-44s %12s %9s %11s %8s %5s", c->name().c_str(), "-", "-", "-", "-", "-");
     }
     if (c->has_latency()) {
       std::printf("   p50 %6.1f us  p99 %7.1f us  mean %6.1f us", c->Percentile(0.5),
@@ -615,7 +623,10 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < cases.size(); ++i) {
       const Case& c = *cases[i];
       out << "    {\"name\": \"" << c.name() << "\", \"steps_per_s\": " << c.steps_per_s();
-      if (c.steps_per_s() > 0) out << ", \"cpu_us_per_step\": " << c.cpu_us_per_step();
+      if (c.steps_per_s() > 0) {
+        out << ", \"cpu_us_per_step\": " << c.cpu_us_per_step()
+            << ", \"system_share\": " << c.system_share();
+      }
       if (c.has_latency()) {
         out << ", \"p50_us\": " << c.Percentile(0.5) << ", \"p99_us\": " << c.Percentile(0.99)
             << ", \"mean_us\": " << c.MeanCallUs();
