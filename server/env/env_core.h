@@ -3,6 +3,10 @@
 // Session stream. Every request is validated whole before anything changes
 // (all-or-nothing); errors are absl::Status values (the gRPC edge maps them
 // with ToGrpcStatus) whose message names the field ("steps[3].action: ...").
+// Reset and Step take either wire form of a batch, per-episode items or
+// columns (env.proto), through one validation and one row loop (StepBatch /
+// ResetBatch read the rows, StepResults / ResetResults write the reply in
+// the request's form).
 #pragma once
 
 #include <atomic>
