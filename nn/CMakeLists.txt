@@ -5,6 +5,7 @@
 add_library(aeropilot_nn
   mlp.cc
   adam.cc
+  file_bytes.cc
   tensor_archive.cc
   action_map.cc
   observation_normaliser.cc

@@ -1,5 +1,7 @@
 #include "nn/action_map.h"
 
+#include "nn/brief_text.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -13,7 +15,7 @@ const char* const kGainNames[4] = {"K_DC", "K_A", "K_I", "K_g"};
 absl::StatusOr<ActionMap> ActionMap::Create(std::vector<ActionDimension> dims) {
   for (size_t i = 0; i < dims.size(); ++i) {
     const auto& d = dims[i];
-    const std::string field = "action_map[" + std::to_string(i) + "] (" + d.name + ")";
+    const std::string field = "action_map[" + std::to_string(i) + "] (" + BriefText(d.name) + ")";
     if (!std::isfinite(d.low) || !std::isfinite(d.high) || !(d.low < d.high))
       return absl::InvalidArgumentError(field + ": need finite low < high");
     if (d.scale == ActionScale::kLog && !(d.low * d.high > 0.0))
@@ -94,7 +96,7 @@ absl::StatusOr<ActionMap> ActionMap::FromJson(const nlohmann::json& j) {
     const nlohmann::json scale = e.value("scale", nlohmann::json("linear"));
     if (scale == "log") d.scale = ActionScale::kLog;
     else if (scale != "linear")
-      return absl::InvalidArgumentError(field + ".scale: " + scale.dump() + " is not linear|log");
+      return absl::InvalidArgumentError(field + ".scale: " + BriefJson(scale) + " is not linear|log");
     dims.push_back(d);
   }
   return Create(std::move(dims));

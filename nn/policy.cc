@@ -1,5 +1,8 @@
 #include "nn/policy.h"
 
+#include "nn/brief_text.h"
+
+#include <climits>
 #include <cstdio>
 #include <cstdlib>
 
@@ -16,7 +19,7 @@ absl::Status Bad(const std::string& what) {
 absl::StatusOr<int> FormatVersion(const nlohmann::json& meta) {
   if (!meta.contains("format_version")) return 1;
   const nlohmann::json& v = meta["format_version"];
-  if (!v.is_number_integer()) return Bad("metadata.format_version: " + v.dump() + " is not an integer");
+  if (!v.is_number_integer()) return Bad("metadata.format_version: " + BriefJson(v) + " is not an integer");
   const int version = v.get<int>();
   if (version < 1 || version > kCheckpointFormatVersion)
     return Bad("metadata.format_version: " + std::to_string(version) +
@@ -67,7 +70,8 @@ absl::StatusOr<Policy> Policy::Create(ObservationNormaliser normaliser, Mlp acto
                 decision_interval, std::move(info));
 }
 
-absl::StatusOr<Policy> Policy::FromArchive(const TensorArchive& archive) {
+absl::StatusOr<Policy> Policy::FromArchive(const TensorArchive& archive,
+                                           const CheckpointLimits& limits) {
   const nlohmann::json& meta = archive.metadata();
   const absl::StatusOr<int> version = FormatVersion(meta);
   if (!version.ok()) return version.status();
@@ -76,11 +80,42 @@ absl::StatusOr<Policy> Policy::FromArchive(const TensorArchive& archive) {
 
   if (!p.contains("layers") || !p["layers"].is_array() || p["layers"].size() < 2)
     return Bad("policy.layers: missing or fewer than two sizes");
+  // Each layer needs two tensors: more layers than tensors allowed cannot be
+  // present (and would not be worth a loop over the header).
+  if (p["layers"].size() - 1 > limits.max_tensors / 2)
+    return absl::ResourceExhaustedError(
+        "checkpoint: policy.layers: " + std::to_string(p["layers"].size()) +
+        " sizes need more tensors than the limit of " + std::to_string(limits.max_tensors) +
+        " (max_tensors)");
   std::vector<int> sizes;
   for (const auto& n : p["layers"]) {
-    if (!n.is_number_integer() || n.get<int64_t>() <= 0 || n.get<int64_t>() > (1 << 20))
-      return Bad("policy.layers: " + n.dump() + " is not a layer size");
-    sizes.push_back(n.get<int>());
+    if (!n.is_number_integer() || (n.is_number_unsigned() && n.get<uint64_t>() > INT64_MAX) ||
+        n.get<int64_t>() <= 0)
+      return Bad("policy.layers: " + BriefJson(n) + " is not a layer size");
+    if (n.get<int64_t>() > limits.max_layer_width)
+      return absl::ResourceExhaustedError(
+          "checkpoint: policy.layers: a layer of " + std::to_string(n.get<int64_t>()) +
+          " units exceeds the limit of " + std::to_string(limits.max_layer_width) +
+          " (max_layer_width)");
+    sizes.push_back(static_cast<int>(n.get<int64_t>()));
+  }
+  // Widths are at most max_layer_width (int) and the layers at most
+  // max_tensors / 2, so the sum stays far inside int64.
+  int64_t parameters = 0;
+  for (size_t l = 0; l + 1 < sizes.size(); ++l)
+    parameters += int64_t{sizes[l]} * sizes[l + 1] + sizes[l + 1];
+  if (parameters > limits.max_parameters)
+    return absl::ResourceExhaustedError(
+        "checkpoint: policy.layers: " + std::to_string(parameters) +
+        " parameters exceed the limit of " + std::to_string(limits.max_parameters) +
+        " (max_parameters)");
+  // Every tensor the layers declare must be there, of its shape, before the
+  // network is allocated: its zeros may cost no more than the bytes sent.
+  for (size_t l = 0; l + 1 < sizes.size(); ++l) {
+    const std::string layer = std::to_string(l);
+    if (absl::Status s = archive.Expect("actor/w" + layer, "f32", {sizes[l + 1], sizes[l]}); !s.ok())
+      return s;
+    if (absl::Status s = archive.Expect("actor/b" + layer, "f32", {sizes[l + 1]}); !s.ok()) return s;
   }
   if (p.value("hidden_activation", nlohmann::json("relu")) != "relu" ||
       p.value("output_activation", nlohmann::json("tanh")) != "tanh")
@@ -88,7 +123,7 @@ absl::StatusOr<Policy> Policy::FromArchive(const TensorArchive& archive) {
   if (!p.contains("action_mode") || !p["action_mode"].is_string())
     return Bad("policy.action_mode: missing or not a string");
   const std::optional<ActionMode> mode = ParseActionMode(p["action_mode"].get<std::string>());
-  if (!mode) return Bad("policy.action_mode: " + p["action_mode"].dump() + " is not gains|fin");
+  if (!mode) return Bad("policy.action_mode: " + BriefJson(p["action_mode"]) + " is not gains|fin");
 
   int interval = 1;
   if (*version >= 2) {
@@ -116,16 +151,16 @@ absl::StatusOr<Policy> Policy::FromArchive(const TensorArchive& archive) {
   return policy;
 }
 
-absl::StatusOr<Policy> Policy::FromBytes(std::string_view bytes) {
-  absl::StatusOr<TensorArchive> archive = TensorArchive::Parse(bytes);
+absl::StatusOr<Policy> Policy::FromBytes(std::string_view bytes, const CheckpointLimits& limits) {
+  absl::StatusOr<TensorArchive> archive = TensorArchive::Parse(bytes, limits);
   if (!archive.ok()) return archive.status();
-  return FromArchive(*archive);
+  return FromArchive(*archive, limits);
 }
 
-absl::StatusOr<Policy> Policy::Load(const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+absl::StatusOr<Policy> Policy::Load(const std::string& path, const CheckpointLimits& limits) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path, limits.max_bytes);
   if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<Policy> policy = FromBytes(*bytes);
+  absl::StatusOr<Policy> policy = FromBytes(*bytes, limits);
   if (!policy.ok())
     return absl::Status(policy.status().code(), path + ": " + std::string(policy.status().message()));
   return policy;

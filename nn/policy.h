@@ -18,8 +18,12 @@
 //  - Computation is in float32 (as training); results match the numpy
 //    loader (client/python/aeropilot/policy.py) within 1e-5 relative.
 //  - Create/Load/FromBytes/FromArchive fail with absl::InvalidArgumentError
-//    (or the file's errno status) whose message names what is wrong; a
-//    Policy never exists half-built. Nothing here throws.
+//    (or the file's errno status) whose message names what is wrong, or with
+//    absl::ResourceExhaustedError naming the limit of CheckpointLimits
+//    (nn/checkpoint_limits.h) a checkpoint exceeds; the actor's sizes are
+//    checked against the limits and against the tensors present before the
+//    network is allocated. A Policy never exists half-built. Nothing here
+//    throws.
 //  - A const Policy is safe to use from several threads at once.
 #pragma once
 
@@ -35,6 +39,7 @@
 #include <nlohmann/json.hpp>
 
 #include "nn/action_map.h"
+#include "nn/checkpoint_limits.h"
 #include "nn/mlp.h"
 #include "nn/observation_normaliser.h"
 #include "nn/tensor_archive.h"
@@ -62,11 +67,15 @@ class Policy {
                                        int decision_interval,
                                        nlohmann::json info = nlohmann::json::object());
 
-  static absl::StatusOr<Policy> Load(const std::string& path);
-  static absl::StatusOr<Policy> FromBytes(std::string_view bytes);
+  static absl::StatusOr<Policy> Load(const std::string& path,
+                                     const CheckpointLimits& limits = {});
+  static absl::StatusOr<Policy> FromBytes(std::string_view bytes,
+                                          const CheckpointLimits& limits = {});
   // From an archive holding "actor/w<l>", "actor/b<l>", metadata["policy"]
-  // and (version 2) metadata["format_version"].
-  static absl::StatusOr<Policy> FromArchive(const TensorArchive& archive);
+  // and (version 2) metadata["format_version"]; the layer sizes within
+  // limits.max_layer_width and limits.max_parameters.
+  static absl::StatusOr<Policy> FromArchive(const TensorArchive& archive,
+                                            const CheckpointLimits& limits = {});
 
   // A checkpoint of kind kPolicyKind.
   std::string ToBytes() const;

@@ -1,14 +1,11 @@
 #include "nn/tensor_archive.h"
 
-#include <fcntl.h>
-#include <unistd.h>
+#include "nn/brief_text.h"
 
+#include <algorithm>
 #include <bit>
-#include <cerrno>
+#include <climits>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 
 namespace aeropilot::nn {
 
@@ -69,6 +66,11 @@ absl::StatusOr<const TensorArchive::Tensor*> TensorArchive::Get(
     return absl::InvalidArgumentError("checkpoint: tensor '" + name + "' has shape " +
                                       ShapeText(it->second.shape) + ", expected " + ShapeText(shape));
   return &it->second;
+}
+
+absl::Status TensorArchive::Expect(const std::string& name, const std::string& dtype,
+                                  const std::vector<int64_t>& shape) const {
+  return Get(name, dtype, shape).status();
 }
 
 absl::StatusOr<std::vector<int64_t>> TensorArchive::Shape(const std::string& name) const {
@@ -151,9 +153,43 @@ absl::Status Malformed(const std::string& what) {
   return absl::InvalidArgumentError("checkpoint: " + what);
 }
 
+// `value` (bytes, tensors, parameters) over the limit called `name`.
+absl::Status OverLimit(const std::string& what, uint64_t value, uint64_t limit,
+                       const char* name) {
+  return absl::ResourceExhaustedError("checkpoint: " + what + " " + std::to_string(value) +
+                                      " exceeds the limit of " + std::to_string(limit) + " (" +
+                                      name + ")");
+}
+
+std::string Quoted(std::string_view text) { return "'" + BriefText(text) + "'"; }
+
+// The deepest nesting of arrays and objects in JSON text (strings skipped),
+// so a header of "[[[[..." is refused before the recursive parse sees it.
+int NestingDepth(std::string_view json) {
+  int depth = 0, deepest = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : json) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
 }  // namespace
 
-absl::StatusOr<TensorArchive> TensorArchive::Parse(std::string_view bytes) {
+absl::StatusOr<TensorArchive> TensorArchive::Parse(std::string_view bytes,
+                                                   const CheckpointLimits& limits) {
+  if (bytes.size() > limits.max_bytes)
+    return OverLimit("size", bytes.size(), limits.max_bytes, "max_bytes");
   if (bytes.size() < 8 || bytes.substr(0, 8) != std::string_view(kArchiveMagic, 8))
     return Malformed("not an aeropilot checkpoint (bad magic)");
   if (bytes.size() < 16)
@@ -164,8 +200,12 @@ absl::StatusOr<TensorArchive> TensorArchive::Parse(std::string_view bytes) {
   if (length > bytes.size() - 16)
     return Malformed("truncated header (the header is " + std::to_string(length) + " bytes, " +
                      std::to_string(bytes.size() - 16) + " follow)");
-  nlohmann::json header = nlohmann::json::parse(bytes.substr(16, length), nullptr,
-                                                /*allow_exceptions=*/false);
+  if (length > limits.max_header_bytes)
+    return OverLimit("header of", length, limits.max_header_bytes, "max_header_bytes");
+  const std::string_view header_text = bytes.substr(16, length);
+  if (const int depth = NestingDepth(header_text); depth > limits.max_header_depth)
+    return OverLimit("header nesting depth", depth, limits.max_header_depth, "max_header_depth");
+  nlohmann::json header = nlohmann::json::parse(header_text, nullptr, /*allow_exceptions=*/false);
   if (header.is_discarded()) return Malformed("header is not JSON");
   if (!header.is_object()) return Malformed("header is not a JSON object");
   const nlohmann::json* format = header.contains("format") ? &header["format"] : nullptr;
@@ -174,111 +214,111 @@ absl::StatusOr<TensorArchive> TensorArchive::Parse(std::string_view bytes) {
   if (!header.contains("version") || !header["version"].is_number_integer() ||
       header["version"] != kContainerVersion)
     return Malformed("header.version: " +
-                     (header.contains("version") ? header["version"].dump() : std::string("missing")) +
+                     (header.contains("version") ? BriefJson(header["version"])
+                                                 : std::string("missing")) +
                      " is not the supported container version " +
                      std::to_string(kContainerVersion));
   TensorArchive archive;
   if (header.contains("metadata")) {
     if (!header["metadata"].is_object()) return Malformed("header.metadata: not an object");
-    archive.metadata_ = header["metadata"];
+    archive.metadata_ = std::move(header["metadata"]);
   }
   if (!header.contains("tensors") || !header["tensors"].is_array())
     return Malformed("header.tensors: missing or not a list");
+  const nlohmann::json& entries = header["tensors"];
+  if (entries.size() > limits.max_tensors)
+    return OverLimit("tensor count", entries.size(), limits.max_tensors, "max_tensors");
   const std::string_view data = bytes.substr(16 + length);
-  for (size_t i = 0; i < header["tensors"].size(); ++i) {
-    const nlohmann::json& entry = header["tensors"][i];
+  const uint64_t data_size = data.size();
+
+  // Pass 1: every entry's name, dtype, shape and byte range, checked against
+  // the data present, without copying anything.
+  struct Entry {
+    std::string name;
+    Tensor tensor;
+    uint64_t offset = 0, size = 0;
+  };
+  std::vector<Entry> parsed;
+  parsed.reserve(entries.size());
+  uint64_t decoded = 0;
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const nlohmann::json& entry = entries[i];
     const std::string where = "header.tensors[" + std::to_string(i) + "]";
     if (!entry.is_object() || !entry.contains("name") || !entry["name"].is_string())
       return Malformed(where + ".name: missing or not a string");
-    const std::string name = entry["name"].get<std::string>();
-    const std::string tensor = "tensor '" + name + "'";
-    Tensor t;
+    Entry e;
+    e.name = entry["name"].get<std::string>();
+    const std::string tensor = "tensor " + Quoted(e.name);
     if (!entry.contains("dtype") || !entry["dtype"].is_string())
       return Malformed(tensor + ": dtype missing or not a string");
-    t.dtype = entry["dtype"].get<std::string>();
-    int64_t width = 0;
-    if (t.dtype == "f32") width = 4;
-    else if (t.dtype == "f64") width = 8;
-    else return Malformed(tensor + " has dtype " + t.dtype + " (f32 or f64)");
+    e.tensor.dtype = entry["dtype"].get<std::string>();
+    uint64_t width = 0;
+    if (e.tensor.dtype == "f32") width = 4;
+    else if (e.tensor.dtype == "f64") width = 8;
+    else return Malformed(tensor + " has dtype " + BriefText(e.tensor.dtype) + " (f32 or f64)");
     if (!entry.contains("shape") || !entry["shape"].is_array())
       return Malformed(tensor + ": shape missing or not a list");
-    int64_t count = 1;
+    if (entry["shape"].size() > 8) return Malformed(tensor + " has more than 8 dimensions");
+    uint64_t count = 1;
+    bool overflow = false;
     for (const auto& d : entry["shape"]) {
-      if (!d.is_number_integer() || d.get<int64_t>() < 0)
-        return Malformed(tensor + " has a negative or non-integer dim");
+      if (!d.is_number_integer() || (d.is_number_unsigned() && d.get<uint64_t>() > INT64_MAX) ||
+          d.get<int64_t>() < 0)
+        return Malformed(tensor + " has a negative or non-integer dim, or one beyond int64");
       const int64_t dim = d.get<int64_t>();
-      if (dim > 0 && count > static_cast<int64_t>(data.size()) / dim)
-        return Malformed(tensor + " runs past the end of the data section");
-      count *= dim;
-      t.shape.push_back(dim);
+      overflow = overflow || __builtin_mul_overflow(count, static_cast<uint64_t>(dim), &count);
+      e.tensor.shape.push_back(dim);
     }
-    if (!entry.contains("offset") || !entry["offset"].is_number_integer())
-      return Malformed(tensor + ": offset missing or not an integer");
-    const int64_t offset = entry["offset"].get<int64_t>();
-    const int64_t size = count * width;
-    if (offset < 0 || offset > static_cast<int64_t>(data.size()) ||
-        size > static_cast<int64_t>(data.size()) - offset)
-      return Malformed(tensor + " runs past the end of the data section (bytes " +
-                       std::to_string(offset) + ".." + std::to_string(offset + size) + " of " +
-                       std::to_string(data.size()) + ")");
-    if (archive.tensors_.count(name)) return Malformed(tensor + " appears twice");
-    t.bytes.assign(data.substr(offset, size));
-    archive.tensors_[name] = std::move(t);
+    if (overflow || __builtin_mul_overflow(count, width, &e.size))
+      return Malformed(tensor + " has shape " + ShapeText(e.tensor.shape) +
+                       ", whose byte count overflows 64 bits");
+    if (!entry.contains("offset") || !entry["offset"].is_number_integer() ||
+        (entry["offset"].is_number_unsigned() && entry["offset"].get<uint64_t>() > INT64_MAX) ||
+        entry["offset"].get<int64_t>() < 0)
+      return Malformed(tensor + ": offset missing, negative or not an integer");
+    e.offset = entry["offset"].get<uint64_t>();
+    if (e.offset > data_size || e.size > data_size - e.offset)
+      return Malformed(tensor + " runs past the end of the data section (shape " +
+                       ShapeText(e.tensor.shape) + ": " + std::to_string(e.size) +
+                       " bytes at offset " + std::to_string(e.offset) + "; the section holds " +
+                       std::to_string(data_size) + ")");
+    decoded += e.size;  // <= data_size per entry and at most max_tensors entries: no overflow
+    parsed.push_back(std::move(e));
+  }
+  if (decoded > limits.max_decoded_bytes)
+    return OverLimit("tensor data of", decoded, limits.max_decoded_bytes, "max_decoded_bytes");
+
+  // Pass 2: no two tensors share a byte (aliases would let a small input be
+  // copied many times over), and no name twice.
+  std::vector<const Entry*> by_offset;
+  for (const Entry& e : parsed)
+    if (e.size > 0) by_offset.push_back(&e);
+  std::sort(by_offset.begin(), by_offset.end(),
+            [](const Entry* a, const Entry* b) { return a->offset < b->offset; });
+  for (size_t i = 1; i < by_offset.size(); ++i) {
+    const Entry& prev = *by_offset[i - 1];
+    if (by_offset[i]->offset < prev.offset + prev.size)
+      return Malformed("tensors " + Quoted(prev.name) + " and " + Quoted(by_offset[i]->name) +
+                       " overlap in the data section (bytes from " +
+                       std::to_string(by_offset[i]->offset) + "); tensors may not share bytes");
+  }
+  for (Entry& e : parsed) {
+    if (archive.tensors_.count(e.name)) return Malformed("tensor " + Quoted(e.name) + " appears twice");
+    e.tensor.bytes.assign(data.substr(e.offset, e.size));
+    archive.tensors_[e.name] = std::move(e.tensor);
   }
   return archive;
-}
-
-absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::ErrnoToStatus(errno, "cannot open '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) return absl::ErrnoToStatus(errno, "cannot read '" + path + "'");
-  return s.str();
-}
-
-absl::Status WriteFileAtomically(const std::string& path, std::string_view bytes) {
-  const std::string tmp = path + kTemporaryFileSuffix;
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) return absl::ErrnoToStatus(errno, "cannot create '" + tmp + "'");
-  size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int error = errno;
-      ::close(fd);
-      return absl::ErrnoToStatus(error, "cannot write '" + tmp + "'");
-    }
-    written += static_cast<size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    const int error = errno;
-    ::close(fd);
-    return absl::ErrnoToStatus(error, "cannot sync '" + tmp + "'");
-  }
-  if (::close(fd) != 0) return absl::ErrnoToStatus(errno, "cannot close '" + tmp + "'");
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    return absl::ErrnoToStatus(errno, "cannot rename to '" + path + "'");
-  // Make the rename itself durable.
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  if (dir.empty()) dir = ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-  return absl::OkStatus();
 }
 
 absl::Status TensorArchive::Save(const std::string& path) const {
   return WriteFileAtomically(path, Serialize());
 }
 
-absl::StatusOr<TensorArchive> TensorArchive::Load(const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+absl::StatusOr<TensorArchive> TensorArchive::Load(const std::string& path,
+                                                  const CheckpointLimits& limits) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path, limits.max_bytes);
   if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<TensorArchive> archive = Parse(*bytes);
+  absl::StatusOr<TensorArchive> archive = Parse(*bytes, limits);
   if (!archive.ok()) return absl::Status(archive.status().code(), path + ": " + std::string(archive.status().message()));
   return archive;
 }

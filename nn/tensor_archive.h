@@ -5,9 +5,11 @@
 // into the data section. Matrices are stored row-major.
 //
 // Errors: every reader returns absl::InvalidArgumentError (malformed or
-// truncated bytes, a tensor missing or of another dtype or shape) or the
-// file's errno status, with a message naming the tensor, the field or the
-// path; nothing throws.
+// truncated bytes, a tensor missing or of another dtype or shape, a shape
+// whose element count overflows, tensors that share bytes),
+// absl::ResourceExhaustedError naming the limit of CheckpointLimits that a
+// checkpoint exceeds, or the file's errno status, with a message naming the
+// tensor, the field, the limit or the path; nothing throws.
 #pragma once
 
 #include <cstdint>
@@ -20,6 +22,8 @@
 #include <absl/status/statusor.h>
 #include <nlohmann/json.hpp>
 
+#include "nn/checkpoint_limits.h"
+#include "nn/file_bytes.h"
 #include "nn/mlp.h"
 
 namespace aeropilot::nn {
@@ -54,15 +58,27 @@ class TensorArchive {
   // Reads into `p`, whose shapes must already be set; `p` is unchanged on error.
   absl::Status ReadParameters(const std::string& prefix, Parameters* p) const;
   absl::StatusOr<std::vector<int64_t>> Shape(const std::string& name) const;
+  // OK if the tensor exists with this dtype and shape (what a reader checks
+  // before it allocates room for it), else the readers' error.
+  absl::Status Expect(const std::string& name, const std::string& dtype,
+                      const std::vector<int64_t>& shape) const;
 
   std::string Serialize() const;
-  // Fails with the reason on a malformed or truncated buffer.
-  static absl::StatusOr<TensorArchive> Parse(std::string_view bytes);
+  // Fails with the reason on a malformed or truncated buffer, or one over
+  // `limits`. Every declared size is checked against the bytes present before
+  // anything is allocated for it, and no two tensors may share a byte, so the
+  // tensors copied out never exceed the input. The default limits are for a
+  // process's own files (the trainer's run state); bytes from elsewhere go
+  // through Policy, whose default limits are CheckpointLimits{}.
+  static absl::StatusOr<TensorArchive> Parse(std::string_view bytes,
+                                             const CheckpointLimits& limits = kOwnFileLimits);
 
   // Writes atomically: a temporary file beside `path`, fsync, rename.
   absl::Status Save(const std::string& path) const;
-  // Parse of a file; the message starts with the path.
-  static absl::StatusOr<TensorArchive> Load(const std::string& path);
+  // Parse of a file (a regular file of at most limits.max_bytes); the message
+  // starts with the path.
+  static absl::StatusOr<TensorArchive> Load(const std::string& path,
+                                            const CheckpointLimits& limits = kOwnFileLimits);
 
  private:
   struct Tensor {
@@ -75,13 +91,5 @@ class TensorArchive {
   nlohmann::json metadata_ = nlohmann::json::object();
   std::map<std::string, Tensor> tensors_;
 };
-
-// Reads a whole file; fails with the errno status naming the path.
-absl::StatusOr<std::string> ReadFileBytes(const std::string& path);
-// What WriteFileAtomically appends to `path` for its temporary file; one left
-// behind is a write a crash interrupted, safe to delete.
-inline constexpr char kTemporaryFileSuffix[] = ".tmp";
-// tmp file + fsync + rename + fsync of the directory.
-absl::Status WriteFileAtomically(const std::string& path, std::string_view bytes);
 
 }  // namespace aeropilot::nn
