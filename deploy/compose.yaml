@@ -36,7 +36,7 @@ services:
     <<: *image
     command: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
               "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
-              "--allow-checkpoint-paths", "--drain-s", "1"]
+              "--checkpoint-dir", "/var/lib/aeropilot/runs", "--drain-s", "1"]
     stop_grace_period: 15s
     # Can read trainer checkpoints by path (Policy.checkpoint_path) from the
     # runs volume, read-only; clients may also send the bytes.

@@ -40,7 +40,7 @@ spec:
           imagePullPolicy: IfNotPresent
           args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
                  "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
-                 "--allow-checkpoint-paths", "--drain-s", "5", "--shutdown-grace-s", "10"]
+                 "--checkpoint-dir", "/var/lib/aeropilot/runs", "--drain-s", "5", "--shutdown-grace-s", "10"]
           ports:
             - name: grpc
               containerPort: 50051

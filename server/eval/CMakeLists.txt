@@ -25,7 +25,8 @@ target_link_libraries(aeropilot-baseline-table PRIVATE aeropilot_eval_core CLI11
 add_library(aeropilot_eval_policy checkpoint_policy.cc)
 target_link_libraries(aeropilot_eval_policy PUBLIC aeropilot_eval_core aeropilot_nn)
 
-add_library(aeropilot_eval_service request_convert.cc eval_service.cc)
+add_library(aeropilot_eval_service
+  checkpoint_directory.cc request_limits.cc request_convert.cc eval_service.cc)
 target_link_libraries(aeropilot_eval_service PUBLIC
   aeropilot_eval_policy aeropilot_protocol aeropilot_proto gRPC::grpc++ absl::statusor)
 

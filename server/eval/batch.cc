@@ -48,10 +48,10 @@ bool RunEpisodes(const GainPolicy& policy, const std::vector<sim::EpisodeConfig>
                  std::vector<EpisodeRun>* runs) {
   runs->assign(configs.size(), EpisodeRun{});
   const size_t ran = ParallelFor(configs.size(), threads, stop, [&](size_t i) {
-    (*runs)[i] = RunEpisode(policy, configs[i], decision_interval, keep_trajectories);
-    if (done) done->fetch_add(1, std::memory_order_relaxed);
+    (*runs)[i] = RunEpisode(policy, configs[i], decision_interval, keep_trajectories, stop);
+    if (done && !(*runs)[i].stopped) done->fetch_add(1, std::memory_order_relaxed);
   });
-  return ran == configs.size();
+  return ran == configs.size() && !(stop && stop->load());
 }
 
 namespace {

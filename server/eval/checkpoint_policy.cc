@@ -19,13 +19,8 @@ absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> CheckpointGainPolicy
 }
 
 absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> CheckpointGainPolicy::FromBytes(
-    std::string_view bytes, std::string label) {
-  return FromPolicy(nn::Policy::FromBytes(bytes), std::move(label));
-}
-
-absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> CheckpointGainPolicy::FromFile(
-    const std::string& path) {
-  return FromPolicy(nn::Policy::Load(path), path);
+    std::string_view bytes, std::string label, const nn::CheckpointLimits& limits) {
+  return FromPolicy(nn::Policy::FromBytes(bytes, limits), std::move(label));
 }
 
 sim::Gains CheckpointGainPolicy::GainsFor(std::span<const double> observation) const {

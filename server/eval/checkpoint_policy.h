@@ -16,12 +16,10 @@ namespace aeropilot::eval {
 
 class CheckpointGainPolicy final : public GainPolicy {
  public:
-  // INVALID_ARGUMENT for a malformed or fin-mode actor, the loader's status
-  // for an unreadable file; the message says why.
+  // INVALID_ARGUMENT for a malformed or fin-mode actor, RESOURCE_EXHAUSTED
+  // for one over `limits`; the message says why.
   static absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> FromBytes(
-      std::string_view bytes, std::string label);
-  static absl::StatusOr<std::shared_ptr<const CheckpointGainPolicy>> FromFile(
-      const std::string& path);
+      std::string_view bytes, std::string label, const nn::CheckpointLimits& limits);
 
   sim::Gains GainsFor(std::span<const double> observation) const override;
   int decision_interval() const override { return policy_.decision_interval(); }

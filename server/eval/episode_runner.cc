@@ -10,7 +10,8 @@
 namespace aeropilot::eval {
 
 EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config,
-                      int decision_interval, bool keep_trajectory) {
+                      int decision_interval, bool keep_trajectory,
+                      const std::atomic<bool>* stop) {
   sim::Episode ep;
   ep.Reset(config);
   EpisodeRun run;
@@ -38,6 +39,10 @@ EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config
   sim::Gains g;
   double ret = 0.0;
   while (!ep.done()) {
+    if (stop && ep.step() % kStopCheckEverySteps == 0 && stop->load(std::memory_order_relaxed)) {
+      run.stopped = true;
+      return run;
+    }
     if (ep.step() % decision_interval == 0) {
       const int size = ep.Observe(obs);
       g = policy.GainsFor(std::span<const double>(obs.data(), size));

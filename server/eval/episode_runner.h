@@ -4,6 +4,7 @@
 // training; with its metrics and, on request, the trajectory.
 #pragma once
 
+#include <atomic>
 #include <vector>
 
 #include "server/eval/gain_policy.h"
@@ -25,6 +26,7 @@ struct EpisodeRun {
   EpisodeMetricsResult metrics;
   std::vector<sim::EpisodeSnapshot> states;  // t = 0 and after every step (if kept)
   std::vector<sim::Gains> gains;             // gains[k] held over step k (if kept)
+  bool stopped = false;                      // cut short by the stop flag
 };
 
 // The stability verdict of an episode: the sim did not terminate it, and
@@ -34,9 +36,18 @@ struct EpisodeRun {
 inline constexpr double kEpisodeOscillationFloor = 1e-2;
 inline constexpr double kEpisodeQuietAtEndS = 0.3;
 
+// How often a running episode looks at its stop flag: every control step
+// (a relaxed atomic load beside at least one RK4 substep), so a call that is
+// cancelled, past its deadline or cut by the server's shutdown stops within
+// one step of its supervisor raising the flag, however long the episode.
+inline constexpr int kStopCheckEverySteps = 1;
+
 // The policy is asked at steps 0, N, 2N, ... (N = decision_interval >= 1)
-// with the episode's observation; its gains are held in between.
+// with the episode's observation; its gains are held in between. If `stop`
+// (may be null) turns true the episode ends where it is and the run is
+// incomplete: `stopped` is set and nothing else in it is meaningful.
 EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config,
-                      int decision_interval, bool keep_trajectory);
+                      int decision_interval, bool keep_trajectory,
+                      const std::atomic<bool>* stop = nullptr);
 
 }  // namespace aeropilot::eval

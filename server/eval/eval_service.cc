@@ -141,7 +141,7 @@ absl::Status EvalServiceImpl::RunEvaluate(grpc::ServerContext* ctx,
                                           const v1::EvaluateRequest* req,
                                           grpc::ServerWriter<v1::EvaluateResponse>* writer) const {
   absl::StatusOr<std::shared_ptr<const GainPolicy>> policy =
-      MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
+      MakePolicy(req->policy(), options_.baseline, Checkpoints());
   if (!policy.ok()) return policy.status();
   absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
   if (!interval.ok()) return interval.status();
@@ -173,6 +173,15 @@ absl::Status EvalServiceImpl::RunEvaluate(grpc::ServerContext* ctx,
     if (!config.ok()) return config.status();
     configs[i] = *std::move(config);
   }
+  if (absl::Status work = CheckRequestWork(
+          configs, traj, options_.request_limits, "count",
+          [&](size_t i) {
+            return explicit_scenarios ? "scenarios[" + std::to_string(i) + "]"
+                                      : std::string("defaults");
+          });
+      !work.ok()) {
+    return work;
+  }
   std::vector<EpisodeRun> runs;
   const absl::Status st =
       Supervise(ctx, writer, "episodes", n, [&](const std::atomic<bool>& stop, auto& done) {
@@ -197,7 +206,7 @@ absl::Status EvalServiceImpl::RunRobustness(
     grpc::ServerContext* ctx, const v1::RobustnessRequest* req,
     grpc::ServerWriter<v1::RobustnessResponse>* writer) const {
   absl::StatusOr<std::shared_ptr<const GainPolicy>> policy =
-      MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
+      MakePolicy(req->policy(), options_.baseline, Checkpoints());
   if (!policy.ok()) return policy.status();
   absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
   if (!interval.ok()) return interval.status();
@@ -239,6 +248,12 @@ absl::Status EvalServiceImpl::RunRobustness(
     configs[i] = *std::move(config);
     configs[i].aero_scale = DrawAeroScale(SeedFor(~req->seed(), i), u);
   }
+  if (absl::Status work = CheckRequestWork(
+          configs, traj, options_.request_limits, "samples",
+          [&](size_t i) { return "scenarios[" + std::to_string(i % scenarios.size()) + "]"; });
+      !work.ok()) {
+    return work;
+  }
   std::vector<EpisodeRun> runs;
   const absl::Status st =
       Supervise(ctx, writer, "samples", n, [&](const std::atomic<bool>& stop, auto& done) {
@@ -264,7 +279,7 @@ absl::Status EvalServiceImpl::RunMargins(grpc::ServerContext* ctx,
                                          const v1::MarginsRequest* req,
                                          grpc::ServerWriter<v1::MarginsResponse>* writer) const {
   absl::StatusOr<std::shared_ptr<const GainPolicy>> policy =
-      MakePolicy(req->policy(), options_.baseline, options_.allow_checkpoint_paths);
+      MakePolicy(req->policy(), options_.baseline, Checkpoints());
   if (!policy.ok()) return policy.status();
   absl::StatusOr<int> interval = DecisionInterval(req->policy(), **policy);
   if (!interval.ok()) return interval.status();

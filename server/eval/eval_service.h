@@ -1,8 +1,13 @@
 // EvalService (proto/aeropilot/v1/eval.proto) on the synchronous gRPC API:
 // each call validates its request (INVALID_ARGUMENT naming the field), runs
 // the work on a few threads of its own while the handler streams Progress
-// every 100 ms, and stops the work when the client cancels or the deadline
-// passes (CANCELLED / DEADLINE_EXCEEDED). Each policy's decisions are held
+// every 100 ms, and stops the work when the client cancels, the deadline
+// passes or the server's shutdown cancels the call (CANCELLED /
+// DEADLINE_EXCEEDED): the supervisor looks every 100 ms and a running episode
+// sees its flag every control step (kStopCheckEverySteps), so the work ends
+// within about 100 ms of that, however long its episodes. Checkpoints, the
+// work (substeps) and trajectory bytes are bounded by the options' limits
+// before any work starts (RESOURCE_EXHAUSTED naming the limit). Each policy's decisions are held
 // for its own decision interval unless the request's Policy sets one.
 #pragma once
 
@@ -11,7 +16,11 @@
 
 #include "absl/status/status.h"
 #include "aeropilot/v1/eval.grpc.pb.h"
+#include "nn/checkpoint_limits.h"
+#include "server/eval/checkpoint_directory.h"
 #include "server/eval/gain_policy.h"
+#include "server/eval/request_convert.h"
+#include "server/eval/request_limits.h"
 
 namespace aeropilot::eval {
 
@@ -28,7 +37,10 @@ struct EvalServiceOptions {
   uint32_t max_episodes = 100000;         // per Evaluate / Robustness request
   uint32_t max_trajectories = 2000;       // episodes with trajectories per request
   uint32_t max_heights = 16;
-  bool allow_checkpoint_paths = false;    // Policy.checkpoint_path reads server files
+  // Where Policy.checkpoint_path may read (null: nowhere, send the bytes).
+  std::shared_ptr<const CheckpointDirectory> checkpoint_dir;
+  nn::CheckpointLimits checkpoint_limits;  // checkpoints sent or read by path
+  RequestLimits request_limits;            // substeps and trajectory bytes
   std::shared_ptr<const GainPolicy> baseline;  // what BaselinePolicy means (may be null)
 };
 
@@ -50,6 +62,10 @@ class EvalServiceImpl final : public v1::EvalService::Service {
                              grpc::ServerWriter<v1::RobustnessResponse>* writer) const;
   absl::Status RunMargins(grpc::ServerContext* ctx, const v1::MarginsRequest* req,
                           grpc::ServerWriter<v1::MarginsResponse>* writer) const;
+
+  CheckpointSource Checkpoints() const {
+    return {options_.checkpoint_dir.get(), options_.checkpoint_limits};
+  }
 
   EvalServiceOptions options_;
 };

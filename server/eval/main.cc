@@ -53,11 +53,65 @@ int main(int argc, char** argv) {
   app.add_option("--max-message-mb", max_message_mb, "largest response message [MiB]")
       ->check(CLI::Range(4, 2047))
       ->capture_default_str();
-  app.add_flag("--allow-checkpoint-paths", opt.allow_checkpoint_paths,
-               "let Policy.checkpoint_path read files on this server");
+  std::string checkpoint_dir;
+  app.add_option("--checkpoint-dir", checkpoint_dir,
+                 "let Policy.checkpoint_path read regular files inside DIR (and nowhere else; "
+                 "no symbolic links followed)");
+  app.add_flag_callback(
+         "--allow-checkpoint-paths",
+         [] {
+           throw CLI::ValidationError("--allow-checkpoint-paths",
+                                      "removed: use --checkpoint-dir DIR (paths are confined to "
+                                      "it), or send the checkpoint bytes");
+         })
+      ->group("");
+  int max_checkpoint_mb = static_cast<int>(opt.checkpoint_limits.max_bytes >> 20);
+  app.add_option("--max-checkpoint-mb", max_checkpoint_mb,
+                 "largest checkpoint, sent or read by path, and its tensor data [MiB]")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  app.add_option("--max-checkpoint-layer-width", opt.checkpoint_limits.max_layer_width,
+                 "widest layer of a checkpoint's actor")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 20))
+      ->capture_default_str();
+  app.add_option("--max-checkpoint-parameters", opt.checkpoint_limits.max_parameters,
+                 "weights plus biases of a checkpoint's actor")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 30))
+      ->capture_default_str();
+  app.add_option("--max-episode-substeps", opt.request_limits.max_episode_substeps,
+                 "max_steps x substeps of one episode")
+      ->check(CLI::Range(uint64_t{2}, uint64_t{100'000'000}))
+      ->capture_default_str();
+  app.add_option("--max-request-substeps", opt.request_limits.max_request_substeps,
+                 "max_steps x substeps summed over one request's episodes")
+      ->check(CLI::Range(uint64_t{2}, uint64_t{1'000'000'000'000}))
+      ->capture_default_str();
+  int max_trajectory_mb = static_cast<int>(opt.request_limits.max_trajectory_bytes >> 20);
+  app.add_option("--max-trajectory-mb", max_trajectory_mb,
+                 "recorded trajectories of one reply, estimated before the work [MiB]; at most "
+                 "--max-message-mb")
+      ->check(CLI::Range(1, 2047))
+      ->capture_default_str();
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
+  if (max_trajectory_mb > max_message_mb) {
+    spdlog::error("--max-trajectory-mb: {} exceeds --max-message-mb {} (such a reply could not "
+                  "be sent)",
+                  max_trajectory_mb, max_message_mb);
+    return 2;
+  }
+  opt.checkpoint_limits.max_bytes = uint64_t(max_checkpoint_mb) << 20;
+  opt.checkpoint_limits.max_decoded_bytes = opt.checkpoint_limits.max_bytes;
+  opt.request_limits.max_trajectory_bytes = uint64_t(max_trajectory_mb) << 20;
+  if (!checkpoint_dir.empty()) {
+    auto dir = aeropilot::eval::CheckpointDirectory::Open(checkpoint_dir);
+    if (!dir.ok()) {
+      spdlog::error("{}", std::string(dir.status().message()));
+      return 2;
+    }
+    opt.checkpoint_dir = *std::move(dir);
+  }
 
   // Installed layouts (the container) ship the table beside the binary:
   // <prefix>/bin/aeropilot-eval-server and <prefix>/share/aeropilot/.
@@ -102,6 +156,16 @@ int main(int argc, char** argv) {
   const std::string host = address.substr(0, address.rfind(':'));
   spdlog::info("aeropilot-eval-server listening on {}:{}, {}, baseline {}", host, port,
                aeropilot::rpc::DescribeServerSecurity(security), baseline_table);
+  // The limits in force (docs/limits.md), so an operator reads them from the log.
+  const auto& cl = opt.checkpoint_limits;
+  const auto& rl = opt.request_limits;
+  spdlog::info("limits: checkpoint {} bytes, layer width {}, {} parameters; {} substeps per "
+               "episode, {} per request; trajectories {} bytes; {} episodes, {} with "
+               "trajectories per request; checkpoint paths {}",
+               cl.max_bytes, cl.max_layer_width, cl.max_parameters, rl.max_episode_substeps,
+               rl.max_request_substeps, rl.max_trajectory_bytes, opt.max_episodes,
+               opt.max_trajectories,
+               opt.checkpoint_dir ? "under " + opt.checkpoint_dir->path() : std::string("off"));
 
   std::thread waiter([&] {
     int sig = 0;

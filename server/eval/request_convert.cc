@@ -50,7 +50,8 @@ absl::Status InField(const std::string& field, const absl::Status& status) {
 }  // namespace
 
 absl::StatusOr<std::shared_ptr<const GainPolicy>> MakePolicy(
-    const v1::Policy& p, std::shared_ptr<const GainPolicy> baseline, bool allow_paths) {
+    const v1::Policy& p, std::shared_ptr<const GainPolicy> baseline,
+    const CheckpointSource& checkpoints) {
   switch (p.kind_case()) {
     case v1::Policy::kConstantGains: {
       if (absl::Status valid = CheckGains(p.constant_gains(), "policy.constant_gains");
@@ -77,22 +78,25 @@ absl::StatusOr<std::shared_ptr<const GainPolicy>> MakePolicy(
       }
       return baseline;
     case v1::Policy::kCheckpoint: {
-      auto policy =
-          CheckpointGainPolicy::FromBytes(p.checkpoint(), p.name().empty() ? "checkpoint" : p.name());
+      auto policy = CheckpointGainPolicy::FromBytes(
+          p.checkpoint(), p.name().empty() ? "checkpoint" : p.name(), checkpoints.limits);
       if (!policy.ok()) return InField("policy.checkpoint: ", policy.status());
       return *policy;
     }
-    case v1::Policy::kCheckpointPath:
-      if (!allow_paths) {
+    case v1::Policy::kCheckpointPath: {
+      if (!checkpoints.directory) {
         return absl::InvalidArgumentError(
             "policy.checkpoint_path: reading files is disabled on this server "
-            "(start it with --allow-checkpoint-paths, or send the bytes)");
+            "(start it with --checkpoint-dir DIR, or send the bytes)");
       }
-      if (auto policy = CheckpointGainPolicy::FromFile(p.checkpoint_path()); policy.ok()) {
-        return *policy;
-      } else {
-        return InField("policy.checkpoint_path: ", policy.status());
-      }
+      absl::StatusOr<std::string> bytes =
+          checkpoints.directory->Read(p.checkpoint_path(), checkpoints.limits.max_bytes);
+      if (!bytes.ok()) return bytes.status();
+      auto policy = CheckpointGainPolicy::FromBytes(
+          *bytes, p.name().empty() ? p.checkpoint_path() : p.name(), checkpoints.limits);
+      if (!policy.ok()) return InField("policy.checkpoint_path: ", policy.status());
+      return *policy;
+    }
     case v1::Policy::KIND_NOT_SET:
       break;
   }

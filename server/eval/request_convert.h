@@ -11,18 +11,28 @@
 
 #include "absl/status/statusor.h"
 #include "aeropilot/v1/eval.pb.h"
+#include "nn/checkpoint_limits.h"
 #include "server/eval/batch.h"
+#include "server/eval/checkpoint_directory.h"
 #include "server/eval/gain_policy.h"
 #include "server/eval/margins.h"
 #include "server/sim/options.h"
 
 namespace aeropilot::eval {
 
+// Where and how a request's checkpoint is read: `directory` (null: no
+// checkpoint_path on this server) and the decoding limits.
+struct CheckpointSource {
+  const CheckpointDirectory* directory = nullptr;
+  nn::CheckpointLimits limits;
+};
+
 // Policy message -> GainPolicy. `baseline` is what BaselinePolicy means.
-// Bad input: INVALID_ARGUMENT "<field>: <why>". `allow_paths`: whether
-// checkpoint_path may be read on this server.
+// Bad input: INVALID_ARGUMENT "<field>: <why>"; a checkpoint over a limit:
+// RESOURCE_EXHAUSTED naming it.
 absl::StatusOr<std::shared_ptr<const GainPolicy>> MakePolicy(
-    const v1::Policy& p, std::shared_ptr<const GainPolicy> baseline, bool allow_paths);
+    const v1::Policy& p, std::shared_ptr<const GainPolicy> baseline,
+    const CheckpointSource& checkpoints);
 
 // One scenario (`defaults` merged under it; may be null) -> resolved config;
 // the item's seed is SeedFor(request_seed, index) when the scenario leaves it

@@ -10,3 +10,6 @@ aeropilot_test(eval_server_test
   LIBS aeropilot_health_proto aeropilot_proto)
 target_include_directories(eval_server_test PRIVATE ${PROJECT_SOURCE_DIR})  # tests/env/server_process.h
 add_dependencies(eval_server_test aeropilot-eval-server)
+aeropilot_test(eval_checkpoint_directory_test
+  SOURCES checkpoint_directory_test.cc
+  LIBS aeropilot_eval_service)
