@@ -285,8 +285,6 @@ absl::StatusOr<TensorArchive> TensorArchive::Parse(std::string_view bytes,
     decoded += e.size;  // <= data_size per entry and at most max_tensors entries: no overflow
     parsed.push_back(std::move(e));
   }
-  if (decoded > limits.max_decoded_bytes)
-    return OverLimit("tensor data of", decoded, limits.max_decoded_bytes, "max_decoded_bytes");
 
   // Pass 2: no two tensors share a byte (aliases would let a small input be
   // copied many times over), and no name twice.
@@ -302,6 +300,8 @@ absl::StatusOr<TensorArchive> TensorArchive::Parse(std::string_view bytes,
                        " overlap in the data section (bytes from " +
                        std::to_string(by_offset[i]->offset) + "); tensors may not share bytes");
   }
+  if (decoded > limits.max_decoded_bytes)
+    return OverLimit("tensor data of", decoded, limits.max_decoded_bytes, "max_decoded_bytes");
   for (Entry& e : parsed) {
     if (archive.tensors_.count(e.name)) return Malformed("tensor " + Quoted(e.name) + " appears twice");
     e.tensor.bytes.assign(data.substr(e.offset, e.size));
