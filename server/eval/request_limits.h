@@ -16,11 +16,12 @@
 namespace aeropilot::eval {
 
 struct RequestLimits {
-  // RK4 substeps (max_steps x substeps) of one episode: 1e7 is about 7 s of
-  // one core here; the longest valid episode (100,000 x 1,000) is 1e8.
+  // RK4 substeps (max_steps x substeps) of one episode: 1e7 is about 3.5 s
+  // of CPU here (0.35 us a substep); the longest valid episode (100,000 x
+  // 1,000) is 1e8.
   uint64_t max_episode_substeps = 10'000'000;
-  // Their sum over a request's episodes: 2e8 holds --max-episodes default
-  // episodes (100,000 x 200 x 5 = 1e8) with room to spare.
+  // Their sum over a request's episodes (2e8: about 70 s of CPU), which holds
+  // --max-episodes default episodes (100,000 x 200 x 5 = 1e8) with room to spare.
   uint64_t max_request_substeps = 200'000'000;
   // The encoded trajectories of a reply (include_trajectories), estimated from
   // each episode's max_steps as if none ended early. The server holds about

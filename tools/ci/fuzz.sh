@@ -15,7 +15,19 @@ seconds="${1:-30}"
 [[ $# -gt 0 ]] && shift
 build_dir="${BUILD_DIR:-build-fuzz}"
 jobs="${JOBS:-$(nproc)}"
-all_targets=(episode_fuzzer env_request_fuzzer)
+all_targets=(episode_fuzzer env_request_fuzzer checkpoint_fuzzer)
+# Per target: the memory bound it runs under and the longest input. The
+# checkpoint decoder must hold no more than a small multiple of its input, so
+# its fuzzer fails on any single allocation over 64 MiB (-malloc_limit_mb) and
+# on 512 MiB of RSS, with inputs as large as a real checkpoint (about 20 KB).
+declare -A memory_flags=(
+  [episode_fuzzer]="-rss_limit_mb=2048"
+  [env_request_fuzzer]="-rss_limit_mb=2048"
+  [checkpoint_fuzzer]="-rss_limit_mb=512 -malloc_limit_mb=64"
+)
+declare -A max_len=([checkpoint_fuzzer]=65536)
+# Seeds beyond fuzz/corpus/<target>: the shipped checkpoints.
+declare -A extra_seeds=([checkpoint_fuzzer]="tests/data/checkpoints docs/data/policies")
 targets=("$@")
 [[ ${#targets[@]} -eq 0 ]] && targets=("${all_targets[@]}")
 
@@ -54,9 +66,10 @@ for t in "${available[@]}"; do
   artifacts="$build_dir/artifacts/$t/"
   mkdir -p "$work" "$artifacts"
   echo "== $t: ${seconds}s from $seeds"
-  if ! "$build_dir/bin/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-      -max_len=4096 -print_final_stats=1 -artifact_prefix="$artifacts" \
-      "$work" "$seeds" 2>"$build_dir/$t.log"; then
+  # shellcheck disable=SC2086  # the flag and seed lists split on purpose
+  if ! "$build_dir/bin/$t" -max_total_time="$seconds" -timeout=10 ${memory_flags[$t]} \
+      -max_len="${max_len[$t]:-4096}" -print_final_stats=1 -artifact_prefix="$artifacts" \
+      "$work" "$seeds" ${extra_seeds[$t]:-} 2>"$build_dir/$t.log"; then
     echo "fuzz.sh: $t FAILED; reproducer in $artifacts, log $build_dir/$t.log" >&2
     tail -n 60 "$build_dir/$t.log" >&2
     status=1
