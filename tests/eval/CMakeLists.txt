@@ -13,3 +13,6 @@ add_dependencies(eval_server_test aeropilot-eval-server)
 aeropilot_test(eval_checkpoint_directory_test
   SOURCES checkpoint_directory_test.cc
   LIBS aeropilot_eval_service)
+aeropilot_test(eval_request_limits_test
+  SOURCES request_limits_test.cc
+  LIBS aeropilot_eval_service)
