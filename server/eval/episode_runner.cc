@@ -54,15 +54,18 @@ EpisodeRun RunEpisode(const GainPolicy& policy, const sim::EpisodeConfig& config
   }
   run.metrics.episode_return = ret;
   run.metrics.step = ComputeStepMetrics(t, az, config.command_mps2);
-  if (run.metrics.terminated) {
+  if (run.metrics.terminated || run.metrics.peak_abs_delta_rad >= kEpisodeFinLimitRad) {
     run.metrics.stable = false;
   } else {
+    const double end = t.back();
     OscillationOptions o;
-    o.from_t = 0.5 * t.back();
+    o.from_t = 0.5 * end;
     o.amplitude_floor = kEpisodeOscillationFloor;
-    o.min_half_cycles = 6;
+    o.min_half_cycles = kEpisodeMinHalfCycles;
     o.max_quiet_at_end_s = kEpisodeQuietAtEndS;
-    run.metrics.stable = !AnalyseOscillation(t, dd, o).growing;
+    const std::vector<double> rate = TrailingMean(dd, decision_interval);
+    run.metrics.stable =
+        !AnalyseEnvelopeGrowth(t, rate, o, 0.25 * end, 0.75 * end, kEpisodeMinGrowthPerS).growing;
   }
   return run;
 }

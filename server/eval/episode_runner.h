@@ -27,12 +27,26 @@ struct EpisodeRun {
   std::vector<sim::Gains> gains;             // gains[k] held over step k (if kept)
 };
 
-// The stability verdict of an episode: the sim did not terminate it, and
-// delta_dot carries no growing oscillation over the second half of the
-// episode (the test of margins.h: amplitudes below 1e-2 rad/s ignored, the
-// oscillation must last to the end).
-inline constexpr double kEpisodeOscillationFloor = 1e-2;
+// The stability verdict of an episode judges growth, not presence, of an
+// oscillation, and is unstable in the two ways a margin trial is (margins.h):
+// - diverged: the sim terminated it, or the fin reached kEpisodeFinLimitRad
+//   (90 deg, the margin trials' bound: a loop past its critical gain swings
+//   the fin to hundreds of degrees in a limit cycle that does not grow);
+// - growing: the fin rate averaged over the policy's decision interval
+//   (TrailingMean: a policy that changes its gains every N steps puts a
+//   forced step into delta_dot at each change, a ripple at the decision rate
+//   that is not instability) carries an oscillation over the second half by
+//   AnalyseEnvelopeGrowth: half-cycles above kEpisodeOscillationFloor lasting
+//   to the end (within kEpisodeQuietAtEndS), an ln-amplitude slope above
+//   kEpisodeMinGrowthPerS, and a last-quarter envelope above the second
+//   quarter's (the episode's own early envelope, which holds the tail of the
+//   step transient).
+// docs/eval.md says how these were calibrated.
+inline constexpr double kEpisodeFinLimitRad = 1.5707963267948966;
+inline constexpr double kEpisodeOscillationFloor = 1e-2;  // rad/s
 inline constexpr double kEpisodeQuietAtEndS = 0.3;
+inline constexpr double kEpisodeMinGrowthPerS = 0.05;
+inline constexpr int kEpisodeMinHalfCycles = 6;
 
 // The policy is asked at steps 0, N, 2N, ... (N = decision_interval >= 1)
 // with the episode's observation; its gains are held in between.

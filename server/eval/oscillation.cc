@@ -1,13 +1,22 @@
 #include "server/eval/oscillation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
 namespace aeropilot::eval {
 
-OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<const double> s,
-                                       const OscillationOptions& o) {
-  OscillationAnalysis r;
+namespace {
+
+// Half-cycle amplitudes (at the midpoints between successive extrema from
+// from_t on) that reach the floor, and when the last of them ended.
+struct HalfCycles {
+  std::vector<double> t, amp;
+  double last_end = -1e300;
+};
+
+HalfCycles FindHalfCycles(std::span<const double> t, std::span<const double> s, double from_t,
+                          double floor) {
   // Extrema: sign changes of the first difference (plateaus count once).
   std::vector<double> ext_t, ext_v;
   int prev_sign = 0;
@@ -15,23 +24,33 @@ OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<cons
     const double d = s[i] - s[i - 1];
     const int sign = d > 0 ? 1 : (d < 0 ? -1 : 0);
     if (sign == 0) continue;
-    if (prev_sign != 0 && sign != prev_sign && t[i - 1] >= o.from_t) {
+    if (prev_sign != 0 && sign != prev_sign && t[i - 1] >= from_t) {
       ext_t.push_back(t[i - 1]);
       ext_v.push_back(s[i - 1]);
     }
     prev_sign = sign;
   }
-  // Half-cycle amplitudes at the midpoints between successive extrema.
-  std::vector<double> amp_t, amp;
-  double last_end = -1e300;  // when the last half-cycle above the floor ended
+  HalfCycles h;
   for (size_t i = 1; i < ext_v.size(); ++i) {
     const double a = 0.5 * std::abs(ext_v[i] - ext_v[i - 1]);
-    if (a >= o.amplitude_floor) {
-      amp_t.push_back(0.5 * (ext_t[i] + ext_t[i - 1]));
-      amp.push_back(a);
-      last_end = ext_t[i];
+    if (a >= floor) {
+      h.t.push_back(0.5 * (ext_t[i] + ext_t[i - 1]));
+      h.amp.push_back(a);
+      h.last_end = ext_t[i];
     }
   }
+  return h;
+}
+
+}  // namespace
+
+OscillationAnalysis AnalyseOscillation(std::span<const double> t, std::span<const double> s,
+                                       const OscillationOptions& o) {
+  OscillationAnalysis r;
+  const HalfCycles h = FindHalfCycles(t, s, o.from_t, o.amplitude_floor);
+  const std::vector<double>& amp_t = h.t;
+  const std::vector<double>& amp = h.amp;
+  const double last_end = h.last_end;
   r.half_cycles = static_cast<int>(amp.size());
   if (!amp.empty()) r.last_amplitude = amp.back();
   if (r.half_cycles < o.min_half_cycles) return r;
@@ -79,6 +98,32 @@ OscillationAnalysis AnalyseDeviation(std::span<const double> t, std::span<const 
   OscillationAnalysis a = AnalyseOscillation(t.first(d.size()), d, o);
   a.growing = a.growing && a.growth_rate_per_s > min_growth_per_s;
   return a;
+}
+
+OscillationAnalysis AnalyseEnvelopeGrowth(std::span<const double> t, std::span<const double> s,
+                                          const OscillationOptions& o, double early_from_t,
+                                          double late_from_t, double min_growth_per_s) {
+  OscillationAnalysis a = AnalyseOscillation(t, s, o);
+  const HalfCycles h = FindHalfCycles(t, s, early_from_t, o.amplitude_floor);
+  for (size_t i = 0; i < h.amp.size(); ++i) {
+    if (h.t[i] < o.from_t) a.early_envelope = std::max(a.early_envelope, h.amp[i]);
+    if (h.t[i] >= late_from_t) a.late_envelope = std::max(a.late_envelope, h.amp[i]);
+  }
+  a.growing = a.growing && a.growth_rate_per_s > min_growth_per_s &&
+              a.late_envelope > a.early_envelope;
+  return a;
+}
+
+std::vector<double> TrailingMean(std::span<const double> s, int window) {
+  std::vector<double> out(s.size());
+  const size_t w = static_cast<size_t>(std::max(window, 1));
+  double sum = 0.0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    sum += s[i];
+    if (i >= w) sum -= s[i - w];
+    out[i] = sum / static_cast<double>(std::min(i + 1, w));
+  }
+  return out;
 }
 
 }  // namespace aeropilot::eval

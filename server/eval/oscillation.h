@@ -6,6 +6,7 @@
 #pragma once
 
 #include <span>
+#include <vector>
 
 namespace aeropilot::eval {
 
@@ -25,6 +26,10 @@ struct OscillationAnalysis {
   double frequency_hz = 0;     // from the extrema times (0 if too few)
   int half_cycles = 0;         // above the floor, from from_t on
   double last_amplitude = 0;
+  // AnalyseEnvelopeGrowth only: the largest half-cycle amplitude of the early
+  // and of the late window (0 when a window has none above the floor).
+  double early_envelope = 0;
+  double late_envelope = 0;
 };
 
 // t increasing, s the signal sampled at t (a rate signal, e.g. delta_dot,
@@ -42,5 +47,25 @@ OscillationAnalysis AnalyseDeviation(std::span<const double> t, std::span<const 
                                      std::span<const double> nominal_t,
                                      std::span<const double> nominal,
                                      const OscillationOptions& options, double min_growth_per_s);
+
+// Growth relative to the signal's own early envelope (the episode verdict):
+// s carries a growing oscillation only if AnalyseOscillation from o.from_t
+// calls it growing, its ln-amplitude slope exceeds min_growth_per_s, and the
+// largest half-cycle amplitude whose midpoint lies at or after late_from_t
+// exceeds the largest one with its midpoint in [early_from_t, o.from_t). A
+// decaying oscillation, a sustained ripple whose amplitudes scatter (slope of
+// either sign by chance) and wiggles at the floor after a larger transient
+// are therefore never growing. early_from_t <= o.from_t <= late_from_t.
+OscillationAnalysis AnalyseEnvelopeGrowth(std::span<const double> t, std::span<const double> s,
+                                          const OscillationOptions& o, double early_from_t,
+                                          double late_from_t, double min_growth_per_s);
+
+// The mean of s over the trailing `window` samples (fewer at the start);
+// window 1 returns s. Over a decision interval of a policy that holds its
+// gains for `window` samples, this removes the forced step the actuator rate
+// takes at every gain change (a periodic train at the decision rate and its
+// harmonics, which the mean over exactly one period cancels), keeping the
+// slower closed-loop modes.
+std::vector<double> TrailingMean(std::span<const double> s, int window);
 
 }  // namespace aeropilot::eval

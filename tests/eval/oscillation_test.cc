@@ -147,5 +147,116 @@ TEST(Deviation, AShorterPerturbedRecordIsComparedWhereItExists) {
   EXPECT_TRUE(AnalyseDeviation(t, s, p.t, p.nominal, o, 0.05).growing);
 }
 
+// The episode verdict (AnalyseEnvelopeGrowth on TrailingMean): a 2 s episode
+// sampled every 0.01 s whose fin rate holds a step transient (a 3 Hz mode
+// decaying at 2.5 /s), a forced spike at every gain change of a policy
+// deciding every 10 steps (the actuator's reply to a step of delta_c, two
+// samples long, with amplitudes that scatter and creep up as in the
+// interval-10 actors' episodes), and optionally a closed-loop mode of the
+// given growth.
+struct Episode {
+  std::vector<double> t, rate;
+};
+Episode FinRate(double spike_amp, double mode_amp, double mode_sigma, double mode_hz) {
+  Episode e;
+  for (int i = 0; i <= 200; ++i) {
+    const double ti = i * 0.01;
+    double r = -1.5 * std::exp(-2.5 * ti) * std::cos(2 * M_PI * 3.0 * ti);
+    const int k = i / 10;
+    const double scatter = 1.0 + 0.5 * std::sin(2.3 * k) + 0.08 * k;  // creeps up 8 % per decision
+    if (i % 10 == 1) r += spike_amp * scatter;
+    if (i % 10 == 2) r -= 0.4 * spike_amp * scatter;
+    r += mode_amp * std::exp(mode_sigma * ti) * std::sin(2 * M_PI * mode_hz * ti);
+    e.t.push_back(ti);
+    e.rate.push_back(r);
+  }
+  return e;
+}
+
+OscillationOptions EpisodeOptions() {
+  OscillationOptions o;
+  o.from_t = 1.0;
+  o.amplitude_floor = 1e-2;
+  o.min_half_cycles = 6;
+  o.max_quiet_at_end_s = 0.3;
+  return o;
+}
+
+OscillationAnalysis Verdict(const Episode& e, int decision_interval) {
+  const std::vector<double> rate = TrailingMean(e.rate, decision_interval);
+  return AnalyseEnvelopeGrowth(e.t, rate, EpisodeOptions(), 0.5, 1.5, 0.05);
+}
+
+TEST(TrailingMean, WindowOneIsTheSignalAndAPeriodOfATrainIsConstant) {
+  const std::vector<double> s = {1, -2, 3, 0.5, 7};
+  EXPECT_EQ(TrailingMean(s, 1), s);
+  std::vector<double> train;
+  for (int i = 0; i < 100; ++i) train.push_back(i % 10 == 1 ? 3.0 : (i % 10 == 2 ? -1.0 : 0.25));
+  const std::vector<double> m = TrailingMean(train, 10);
+  EXPECT_DOUBLE_EQ(m[0], 0.25);
+  EXPECT_DOUBLE_EQ(m[1], (0.25 + 3.0) / 2);
+  for (size_t i = 10; i < m.size(); ++i) EXPECT_NEAR(m[i], 0.4, 1e-12) << i;
+}
+
+TEST(EnvelopeGrowth, TheSpikesOfGainChangesAreNotInstability) {
+  // What the interval-10 actors' episodes looked like (issue 11): the test on
+  // the fin rate itself reads the creeping spikes as a growing oscillation.
+  const Episode e = FinRate(0.15, 0.0, 0.0, 0.0);
+  EXPECT_TRUE(AnalyseOscillation(e.t, e.rate, EpisodeOptions()).growing);
+  EXPECT_FALSE(Verdict(e, 10).growing);
+  // Without the average (window 1) the early-envelope rule alone also
+  // refuses it: the spikes' late envelope stays below the transient's tail.
+  EXPECT_FALSE(Verdict(e, 1).growing);
+}
+
+TEST(EnvelopeGrowth, ADecayingModeIsNotInstability) {
+  const auto a = Verdict(FinRate(0.15, 0.3, -1.0, 4.0), 10);
+  EXPECT_FALSE(a.growing);
+}
+
+TEST(EnvelopeGrowth, ASustainedRippleIsNotInstability) {
+  // A limit-free ripple of constant amplitude: its slope scatters about zero,
+  // its late envelope is no larger than its early one.
+  const auto a = Verdict(FinRate(0.15, 0.05, 0.0, 4.0), 10);
+  EXPECT_FALSE(a.growing);
+}
+
+TEST(EnvelopeGrowth, WigglesAtTheFloorAfterALargerTransientAreNotInstability) {
+  // The low-q corner: a large decaying swing in the second quarter, then
+  // wiggles just above the floor whose amplitudes happen to rise.
+  Episode e;
+  for (int i = 0; i <= 200; ++i) {
+    const double ti = i * 0.01;
+    e.t.push_back(ti);
+    e.rate.push_back(-0.8 * std::exp(-3.0 * ti) * std::sin(2 * M_PI * 1.2 * ti) +
+                     0.006 * std::exp(0.8 * ti) * std::sin(2 * M_PI * 5.0 * ti));
+  }
+  EXPECT_TRUE(AnalyseOscillation(e.t, e.rate, EpisodeOptions()).growing);
+  const auto a = AnalyseEnvelopeGrowth(e.t, e.rate, EpisodeOptions(), 0.5, 1.5, 0.05);
+  EXPECT_FALSE(a.growing);
+  EXPECT_GT(a.early_envelope, a.late_envelope);
+}
+
+TEST(EnvelopeGrowth, AGrowingModeUnderTheSpikesIsInstability) {
+  // A closed-loop mode at 6 Hz growing at 1.5 /s: the decision-interval
+  // average keeps it (attenuated by about a half at 6 Hz, which does not
+  // change its growth rate) and the verdict flags it.
+  const auto a = Verdict(FinRate(0.15, 0.05, 1.5, 6.0), 10);
+  EXPECT_TRUE(a.growing);
+  EXPECT_NEAR(a.growth_rate_per_s, 1.5, 0.3);
+  EXPECT_GT(a.late_envelope, a.early_envelope);
+  // So does a slower one at 0.8 /s, at interval 1 without spikes.
+  EXPECT_TRUE(Verdict(FinRate(0.0, 0.2, 0.8, 5.0), 1).growing);
+}
+
+TEST(EnvelopeGrowth, SlowGrowthBelowTheEarlyEnvelopeIsNotFlagged) {
+  // The rule's blind spot (docs/eval.md): a mode growing at 0.3 /s whose late
+  // envelope stays below the step transient's tail in the second quarter.
+  const auto a = Verdict(FinRate(0.0, 0.1, 0.3, 5.0), 1);
+  EXPECT_GT(a.growth_rate_per_s, 0.05);
+  EXPECT_LT(a.late_envelope, a.early_envelope);
+  EXPECT_FALSE(a.growing);
+}
+
 }  // namespace
 }  // namespace aeropilot::eval
