@@ -106,8 +106,13 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
   };
   sample(0.0);
   r.analysis_from_s = o.analysis_from_s;
-  // Running mean of delta_dot over the last control step (a ring of substeps).
-  std::vector<double> ring(o.substeps, 0.0);
+  // Running mean of delta_dot over the last decision interval (a ring of
+  // substeps): it removes the ripple that gains held per step put on
+  // delta_dot and, for a policy deciding every N steps, the forced step the
+  // actuator rate takes at every gain change (a train at the decision rate,
+  // which the mean over one period cancels; docs/eval.md).
+  const int interval = std::max(1, o.decision_interval);
+  std::vector<double> ring(static_cast<size_t>(o.substeps) * interval, 0.0);
   double ring_sum = 0.0;
   size_t ring_pos = 0;
 
@@ -121,7 +126,6 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
   // (integrator included) runs undelayed inside the same RK4, its fin
   // command cut from the actuator (loop_gain 0) and fed back delayed.
   const sim::FinOffsetAt delayed_fin = [&](double ts) { return p.gain * line.At(ts - p.delay_s); };
-  const int interval = std::max(1, o.decision_interval);
   for (int k = 0; k < steps; ++k) {
     if (k % interval == 0) u.gains = GainsAtState(policy, x);
     for (int s = 0; s < o.substeps; ++s) {
@@ -144,9 +148,9 @@ BrokenLoopResponse SimulateBrokenLoop(const GainPolicy& policy, const sim::Airfr
       ring_sum += x[sim::kDeltaDot] - ring[ring_pos];
       ring[ring_pos] = x[sim::kDeltaDot];
       ring_pos = (ring_pos + 1) % ring.size();
-      if (k > 0) {  // once the ring holds a full control step
-        r.fine_t.push_back(t - 0.5 * sim::kControlDt);
-        r.fine_delta_dot.push_back(ring_sum / o.substeps);
+      if (k >= interval) {  // once the ring holds a full decision interval
+        r.fine_t.push_back(t - 0.5 * interval * sim::kControlDt);
+        r.fine_delta_dot.push_back(ring_sum / static_cast<double>(ring.size()));
       }
     }
     sample((k + 1) * sim::kControlDt);

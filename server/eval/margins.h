@@ -42,12 +42,13 @@ struct LoopPerturbation {
 };
 
 // A response sampled every control step, plus delta_dot at every substep
-// averaged over the last control step (the instability test's signal: the
-// average removes the control-rate ripple that gain-scheduled gains, held
-// per step, put on delta_dot).
+// averaged over the last decision interval (the instability test's signal:
+// the average removes the ripple that gains held per step put on delta_dot
+// and the forced step at every gain change of a policy deciding every N
+// steps; from the end of the first interval on).
 struct BrokenLoopResponse {
   std::vector<double> t, az, delta, alpha, mach;  // every 0.01 s
-  std::vector<double> fine_t, fine_delta_dot;     // every substep (step-averaged)
+  std::vector<double> fine_t, fine_delta_dot;     // every substep (interval-averaged)
   bool diverged = false;  // non-finite state, |alpha| or |delta| beyond the limit
   double analysis_from_s = 0.5;
 };

@@ -3,7 +3,7 @@ aeropilot_test(eval_core_test
           oscillation_test.cc margins_test.cc batch_test.cc
   LIBS aeropilot_eval_core)
 aeropilot_test(eval_service_test
-  SOURCES eval_service_test.cc episode_stability_test.cc
+  SOURCES eval_service_test.cc decision_interval_test.cc
   LIBS aeropilot_eval_service)
 aeropilot_test(eval_server_test
   SOURCES eval_server_test.cc

@@ -1,7 +1,9 @@
-// The episode stability verdict on the physics core (RunEpisode): a learnt
-// actor that changes its gains every 10 control steps is stable on the
-// project's evaluation starts, and the same actor past its critical loop gain
-// is not. The synthetic cases are in oscillation_test.cc.
+// The evaluator's verdicts for a policy that changes its gains every 10
+// control steps, on the physics core: the episode verdict (RunEpisode) calls
+// a learnt interval-10 actor stable on the project's evaluation starts and
+// the same actor past its critical loop gain unstable; the margin trials
+// (ComputeMargins) read its nominal run as stable and its PM from the loop's
+// oscillation, not from the decision rate. Synthetic cases: oscillation_test.cc.
 #include <memory>
 #include <string>
 
@@ -9,6 +11,7 @@
 
 #include "server/eval/checkpoint_policy.h"
 #include "server/eval/episode_runner.h"
+#include "server/eval/margins.h"
 #include "server/sim/options.h"
 
 namespace aeropilot::eval {
@@ -97,6 +100,34 @@ TEST(EpisodeStability, TheVerdictFlipsAtTheMarginTestsCriticalGain) {
     EXPECT_FALSE(above.metrics.terminated) << n;
     EXPECT_LT(above.metrics.peak_abs_delta_rad, kEpisodeFinLimitRad) << n;
     EXPECT_FALSE(above.metrics.stable) << n;
+  }
+}
+
+TEST(IntervalTenMargins, TheNominalRunIsStableAndThePmIsTheLoops) {
+  // Default-recipe actors of docs/data/runs (interval 10). With delta_dot
+  // averaged over one control step only, the gain changes' 10 Hz train made
+  // seed 5's nominal run "unstable" at 10 km (GM = PM = 0) and put f at the
+  // decision rate for seed 1 at 8 km (PM 136.7 deg against a linear 67.4).
+  struct Case {
+    const char* seed;
+    double h;
+  };
+  for (const Case c : {Case{"seed5", 10000}, Case{"seed1", 8000}}) {
+    const auto actor = CheckpointGainPolicy::FromFile(std::string(AEROPILOT_SOURCE_DIR) +
+                                                      "/docs/data/runs/aeropilot/" + c.seed +
+                                                      "/final_actor.apck")
+                           .value();
+    MarginOptions o;
+    o.decision_interval = actor->decision_interval();
+    ASSERT_EQ(o.decision_interval, 10);
+    const HeightMarginResult m = ComputeMargins(*actor, c.h, o);
+    ASSERT_TRUE(m.linear_ok) << c.seed;
+    EXPECT_TRUE(m.nominal_stable) << c.seed;
+    EXPECT_NEAR(m.gm_db, m.linear.margins.gm_db, 3.0) << c.seed;
+    EXPECT_TRUE(m.pm_reliable) << c.seed << ": " << m.pm_unreliable_reason;
+    EXPECT_NEAR(m.pm_deg, m.linear.margins.pm_deg, 10.0) << c.seed;
+    EXPECT_LT(m.oscillation_hz, 9.0) << c.seed;
+    EXPECT_TRUE(m.gm_pass && m.pm_pass) << c.seed;
   }
 }
 
