@@ -5,7 +5,11 @@
 # 1000000..1000199, apart from all training seeds; the trainer's divergence
 # rule: |alpha| > 60 deg, rewards floored at -10, -10 per step not flown).
 #   tools/experiments/run_results.sh [BUILD_DIR] [OUT_DIR] [GROUP...]
-# GROUP: default paper ablations variants baselines (all when none given).
+# GROUP: default paper ablations variants baselines certify (all but certify when none given).
+# certify (tools/experiments/certify.py) certifies the baselines and every
+# CERTIFY_RUNS/aeropilot/seed<S>/{final,best}_actor.apck (default CERTIFY_RUNS=OUT_DIR, i.e.
+# the default group's runs; docs/data/runs for the committed ones) through the eval server:
+# margins at 6/8/10 km, +-40 % Monte Carlo, the held-out starts; into OUT_DIR/certification/.
 # DEFAULT_SEEDS / PAPER_SEEDS choose the seeds of those groups (default 1..5),
 # ABLATION_SEEDS those of the ablations (default 1), ABLATIONS which ones (default all),
 # VARIANT_SEEDS those of the variants (default 1).
@@ -107,6 +111,10 @@ for group in $groups; do
         train aeropilot_unshaped aeropilot.yaml $s --reward unshaped
         train aeropilot_no_normalisation aeropilot.yaml $s --normalise false
       done
+      ;;
+    certify)
+      "${PYTHON:-/usr/bin/python3}" "$here/certify.py" "$eval_target" "${CERTIFY_RUNS:-$out}" \
+        "$out/certification" --samples "${CERTIFY_SAMPLES:-1000}" --heldout "${HELDOUT_COUNT:-1000}"
       ;;
     *) echo "unknown group $group"; exit 2 ;;
   esac
