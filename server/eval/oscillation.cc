@@ -104,11 +104,18 @@ OscillationAnalysis AnalyseEnvelopeGrowth(std::span<const double> t, std::span<c
                                           const OscillationOptions& o, double early_from_t,
                                           double late_from_t, double min_growth_per_s) {
   OscillationAnalysis a = AnalyseOscillation(t, s, o);
-  const HalfCycles h = FindHalfCycles(t, s, early_from_t, o.amplitude_floor);
-  for (size_t i = 0; i < h.amp.size(); ++i) {
-    if (h.t[i] < o.from_t) a.early_envelope = std::max(a.early_envelope, h.amp[i]);
-    if (h.t[i] >= late_from_t) a.late_envelope = std::max(a.late_envelope, h.amp[i]);
+  // The early envelope is half the signal's range, oscillating or not: the
+  // tail of the step transient is often a monotone recovery.
+  double lo = 1e300, hi = -1e300;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (t[i] >= early_from_t && t[i] < o.from_t) {
+      lo = std::min(lo, s[i]);
+      hi = std::max(hi, s[i]);
+    }
   }
+  if (hi >= lo) a.early_envelope = 0.5 * (hi - lo);
+  const HalfCycles h = FindHalfCycles(t, s, late_from_t, o.amplitude_floor);
+  for (const double amp : h.amp) a.late_envelope = std::max(a.late_envelope, amp);
   a.growing = a.growing && a.growth_rate_per_s > min_growth_per_s &&
               a.late_envelope > a.early_envelope;
   return a;

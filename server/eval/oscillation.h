@@ -26,8 +26,8 @@ struct OscillationAnalysis {
   double frequency_hz = 0;     // from the extrema times (0 if too few)
   int half_cycles = 0;         // above the floor, from from_t on
   double last_amplitude = 0;
-  // AnalyseEnvelopeGrowth only: the largest half-cycle amplitude of the early
-  // and of the late window (0 when a window has none above the floor).
+  // AnalyseEnvelopeGrowth only: half the range of the early window, and the
+  // largest half-cycle amplitude of the late one (0 if none above the floor).
   double early_envelope = 0;
   double late_envelope = 0;
 };
@@ -52,10 +52,11 @@ OscillationAnalysis AnalyseDeviation(std::span<const double> t, std::span<const 
 // s carries a growing oscillation only if AnalyseOscillation from o.from_t
 // calls it growing, its ln-amplitude slope exceeds min_growth_per_s, and the
 // largest half-cycle amplitude whose midpoint lies at or after late_from_t
-// exceeds the largest one with its midpoint in [early_from_t, o.from_t). A
-// decaying oscillation, a sustained ripple whose amplitudes scatter (slope of
-// either sign by chance) and wiggles at the floor after a larger transient
-// are therefore never growing. early_from_t <= o.from_t <= late_from_t.
+// exceeds the early envelope, half the range of s over [early_from_t,
+// o.from_t) (the tail of a step transient, oscillating or not). A decaying
+// oscillation, a sustained ripple whose amplitudes scatter (slope of either
+// sign by chance) and wiggles at the floor after a larger transient are
+// therefore never growing. early_from_t <= o.from_t <= late_from_t.
 OscillationAnalysis AnalyseEnvelopeGrowth(std::span<const double> t, std::span<const double> s,
                                           const OscillationOptions& o, double early_from_t,
                                           double late_from_t, double min_growth_per_s);

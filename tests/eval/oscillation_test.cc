@@ -237,6 +237,31 @@ TEST(EnvelopeGrowth, WigglesAtTheFloorAfterALargerTransientAreNotInstability) {
   EXPECT_GT(a.early_envelope, a.late_envelope);
 }
 
+TEST(EnvelopeGrowth, UnevenSpikesAfterAMonotoneRecoveryAreNotInstability) {
+  // What +-40 % draws of an interval-10 actor at the paper's scenario showed:
+  // the transient's tail recovers without oscillating, then a few large gain
+  // changes put spikes of uneven size into the fin rate. The decision-interval
+  // mean of such a train is a staircase whose steps wiggle above the floor
+  // with a positive slope; measured against half the range of the second
+  // quarter (not against its half-cycles, of which there are none) it is not
+  // growth.
+  Episode e;
+  for (int i = 0; i <= 200; ++i) {
+    const double ti = i * 0.01;
+    double r = -0.6 * std::exp(-2.0 * ti);
+    const int k = i / 10;
+    if (ti >= 1.0 && i % 10 == 1) r += (0.3 + 0.04 * (k - 10)) * (k % 2 ? 0.2 : 1.8);
+    e.t.push_back(ti);
+    e.rate.push_back(r);
+  }
+  const std::vector<double> rate = TrailingMean(e.rate, 10);
+  EXPECT_TRUE(AnalyseOscillation(e.t, rate, EpisodeOptions()).growing);
+  const auto a = AnalyseEnvelopeGrowth(e.t, rate, EpisodeOptions(), 0.5, 1.5, 0.05);
+  EXPECT_GT(a.growth_rate_per_s, 0.05);
+  EXPECT_FALSE(a.growing);
+  EXPECT_GT(a.early_envelope, a.late_envelope);
+}
+
 TEST(EnvelopeGrowth, AGrowingModeUnderTheSpikesIsInstability) {
   // A closed-loop mode at 6 Hz growing at 1.5 /s: the decision-interval
   // average keeps it (attenuated by about a half at 6 Hz, which does not
