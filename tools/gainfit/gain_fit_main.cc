@@ -1,7 +1,10 @@
 // aeropilot-gain-fit: the constant-gain rungs of the baseline ladder.
 //  * the best single constant-gain vector over a set of envelope starts
 //    (maximises the median shaped return), and
-//  * per-episode optimal constant gains (an upper bound for constant gains).
+//  * per-episode optimal constant gains (an upper bound for constant gains):
+//    per start, seeded differential evolution over the action space (sign-
+//    aware, in log |K|) polished by a simplex, or (--per-episode-optimiser
+//    nelder-mead) the simplex alone from the best vector.
 // Runs in-process on the physics core; writes a JSON report.
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -12,8 +15,10 @@
 #include <thread>
 #include <vector>
 
+#include "server/sim/action_space.h"
 #include "server/sim/episode.h"
 #include "server/sim/options.h"
+#include "tools/gainfit/differential_evolution.h"
 #include "tools/gainfit/nelder_mead.h"
 
 namespace {
@@ -82,15 +87,23 @@ nlohmann::json Summary(const std::vector<EpisodeConfig>& starts, const std::arra
 
 int main(int argc, char** argv) {
   CLI::App app{"Fit the constant-gain baselines of the ladder over random envelope starts"};
-  int count = 200, threads = 2, evals = 600, per_episode_evals = 300;
-  uint64_t seed = 1000000;
+  int count = 200, threads = 2, evals = 600, per_episode_evals = 600, polish_evals = 100,
+      nm_evals = 300;
+  uint64_t seed = 1000000, de_seed = 1;
+  std::string optimiser = "de";
   bool per_episode = true;
   std::string out_path = "gain_fit.json";
   app.add_option("--count", count, "number of random envelope starts")->check(CLI::Range(1, 100000));
   app.add_option("--seed", seed, "episode i uses seed + i");
   app.add_option("--threads", threads)->check(CLI::Range(1, 256));
   app.add_option("--evals", evals, "Nelder-Mead evaluations for the single vector");
-  app.add_option("--per-episode-evals", per_episode_evals, "evaluations per episode");
+  app.add_option("--per-episode-evals", per_episode_evals,
+                 "differential evolution evaluations per episode");
+  app.add_option("--per-episode-nm-evals", nm_evals, "simplex evaluations per episode");
+  app.add_option("--per-episode-optimiser", optimiser, "de | nelder-mead")
+      ->check(CLI::IsMember({"de", "nelder-mead"}))->capture_default_str();
+  app.add_option("--polish-evals", polish_evals, "simplex evaluations after the evolution");
+  app.add_option("--de-seed", de_seed, "episode i's evolution uses de-seed + i");
   app.add_flag("!--no-per-episode", per_episode, "skip the per-episode optimum");
   app.add_option("--out", out_path, "JSON report");
   CLI11_PARSE(app, argc, argv);
@@ -125,14 +138,44 @@ int main(int argc, char** argv) {
   if (per_episode) {
     std::vector<double> best(starts.size());
     std::vector<std::array<double, 4>> gains(starts.size());
+    // The search box: the action space's magnitudes (ActionSpace, SPEC) from
+    // 1e-3 of the bound up to it, in log |K| (K_g < 0 by the map).
+    std::vector<double> lower, upper;
+    for (const auto& d : aeropilot::sim::ActionSpace(aeropilot::sim::ActionMode::kGains)) {
+      upper.push_back(std::log(d.high));
+      lower.push_back(std::log(1e-3 * d.high));
+    }
+    // Per start: the simplex from the best vector (the local search), and
+    // (de) seeded differential evolution over the box, seeded with the best
+    // and the textbook vectors, polished by a simplex; the better of the two.
+    std::vector<double> local(starts.size()), global(starts.size());
     ParallelFor(starts.size(), threads, [&](int i) {
       auto f = [&](const std::vector<double>& u) { return -Fly(starts[i], Gains(u)).ret; };
-      const auto a = aeropilot::tools::NelderMead(f, fit.x, {0.3, 0.3, 0.3, 0.3},
-                                                  per_episode_evals, 1e-6);
+      auto a = aeropilot::tools::NelderMead(f, fit.x, {0.3, 0.3, 0.3, 0.3}, nm_evals, 1e-6);
+      local[i] = global[i] = -a.f;
+      if (optimiser == "de") {
+        aeropilot::tools::DifferentialEvolutionOptions o;
+        o.max_evaluations = per_episode_evals;
+        o.seed = de_seed + i;
+        const auto d = aeropilot::tools::DifferentialEvolution(
+            f, lower, upper, {fit.x, Unmap({1.2, 0.01, 5, -0.25})}, o);
+        const auto p = aeropilot::tools::NelderMead(f, d.x, {0.1, 0.1, 0.1, 0.1}, polish_evals, 1e-6);
+        global[i] = -p.f;
+        if (p.f < a.f) a = p;
+      }
       best[i] = -a.f;
       gains[i] = Gains(a.x);
     });
     nlohmann::json per;
+    per["optimiser"] = optimiser;
+    per["simplex_evaluations_per_episode"] = nm_evals;
+    per["simplex_median_return"] = Median(local);
+    if (optimiser == "de") {
+      per["de_evaluations_per_episode"] = per_episode_evals;
+      per["de_polish_evaluations_per_episode"] = polish_evals;
+      per["de_seed"] = de_seed;
+      per["de_median_return"] = Median(global);
+    }
     per["median_return"] = Median(best);
     per["returns"] = best;
     per["gains"] = gains;
