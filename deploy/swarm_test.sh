@@ -61,7 +61,7 @@ VOLUME=${STACK}_runs
 POLLER=${STACK}-stats-poller
 
 WORK=$(mktemp -d /tmp/aeropilot-swarm-test.XXXXXX)
-CREATED_SWARM=0
+CREATED_SWARM=0 CREATED_GWBRIDGE=0
 STEP="start"
 T0=$SECONDS
 log() { printf '[deploy/swarm_test %4ds] %s\n' $((SECONDS - T0)) "$*" >&2; }
@@ -99,6 +99,7 @@ teardown() {
     if ((CREATED_SWARM)); then
       log "teardown: leaving the swarm this script created"
       docker swarm leave --force >/dev/null 2>&1
+      ((CREATED_GWBRIDGE)) && docker network rm docker_gwbridge >/dev/null 2>&1
     fi
   fi
   engine_stop_started_dockerd
@@ -125,6 +126,8 @@ state=$(docker info --format '{{.Swarm.LocalNodeState}}')
 case $state in
   inactive)
     log "initialising a single-node swarm (left again at the end)"
+    # swarm init also makes the docker_gwbridge network; leave removes only ingress.
+    docker network inspect docker_gwbridge >/dev/null 2>&1 || CREATED_GWBRIDGE=1
     docker swarm init --advertise-addr "${SWARM_ADVERTISE_ADDR:-127.0.0.1}" >/dev/null ||
       fail "docker swarm init failed"
     CREATED_SWARM=1
