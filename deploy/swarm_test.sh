@@ -28,7 +28,7 @@
 #     episodes plus fewer than a whole episode per abandoned one, the
 #     replicas stepped no more than the trainer received (plus what was in
 #     flight at each reconnect), the replicas made by the rolling update
-#     served the end of the run. Prints what each replica (task) served.
+#     (one or both) served the end of the run. Prints what each replica (task) served.
 #  7. Removes the stack, its network and volume, the poller; leaves the swarm
 #     if it created it; stops dockerd if it started it (also on failure).
 #
@@ -306,7 +306,10 @@ slots = summary["layout"]["episodes_per_worker"]
 assert served <= summary["env_steps"] + summary["reconnects"] * slots * longest, \
     f"servers stepped {served}, trainer received {summary['env_steps']} ({summary['reconnects']} reconnects)"
 assert len(seen) >= 3 + 2 + 2, f"expected at least 7 distinct replicas over the run, saw {len(seen)}"
-assert len(final) == 2 and all(s["env_steps"] > 0 for s in final), \
+# The run ended on the tasks the rolling update made (the old ones are gone).
+# Not necessarily on both: gRPC's dns resolver re-resolves at most every 30 s,
+# so streams broken in quick succession can all land on the task known first.
+assert len(final) == 2 and sum(s["env_steps"] for s in final) > 0, \
     f"the replicas made by the rolling update served nothing: {final}"
 EOF
 
