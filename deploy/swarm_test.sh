@@ -33,9 +33,9 @@
 #     if it created it; stops dockerd if it started it (also on failure).
 #
 # Usage: deploy/swarm_test.sh          (from anywhere; exit 0 = pass)
-# Env:   STACK (aeropilot-swarm), TRAIN_EPISODES (800), TRAIN_WORKERS (6),
+# Env:   STACK (aeropilot-swarm), TRAIN_EPISODES (1200), TRAIN_WORKERS (6),
 #        TRAIN_EPISODES_PER_WORKER (2), TRAIN_CONFIG (aeropilot),
-#        TRAINER_CPUS (0.25: the trainer's limit during the operations),
+#        TRAINER_CPUS (0.15: the trainer's limit during the operations),
 #        SWARM_ADVERTISE_ADDR (127.0.0.1, for a swarm this script creates),
 #        AEROPILOT_IMAGE (aeropilot:latest), SKIP_BUILD=1 (use the image as is).
 # Hook: a Prometheus scrape of the replicas (branch o14metrics) belongs after
@@ -47,12 +47,12 @@ cd "$(dirname "$0")/.."
 
 STACK=${STACK:-aeropilot-swarm}
 RUN_NAME=swarm-test
-export TRAIN_EPISODES=${TRAIN_EPISODES:-800}
+export TRAIN_EPISODES=${TRAIN_EPISODES:-1200}
 export TRAIN_WORKERS=${TRAIN_WORKERS:-6}
 export TRAIN_EPISODES_PER_WORKER=${TRAIN_EPISODES_PER_WORKER:-2}
 export TRAIN_CONFIG=${TRAIN_CONFIG:-aeropilot}
 export TRAIN_SEED=1 RUN_NAME
-export TRAINER_CPUS=${TRAINER_CPUS:-0.25}
+export TRAINER_CPUS=${TRAINER_CPUS:-0.15}
 export ENV_REPLICAS=3 EVAL_REPLICAS=0 EVAL_PORT=0
 SERVICE=${STACK}_env-server
 TRAINER=${STACK}_trainer
