@@ -38,7 +38,7 @@
 
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "server/env/env_server.h"
-#include "server/env/thread_pool.h"
+#include "server/env/fair_scheduler.h"
 #include "server/sim/episode.h"
 #include "server/sim/options.h"
 
@@ -169,27 +169,36 @@ class InProcessSingle final : public Case {
 class InProcessPool final : public Case {
  public:
   explicit InProcessPool(int workers)
-      : Case("in-process, pool"), eps_(4096), pool_(workers) {
+      : Case("in-process, pool"), eps_(4096), pool_(Options(workers)) {
     for (size_t i = 0; i < eps_.size(); ++i) eps_[i].Reset(ConfigFor(i));
   }
   int64_t Run(double seconds) override {
     int64_t steps = 0;
     const auto end = Deadline(seconds);
     while (Clock::now() < end) {
-      pool_.ParallelFor(eps_.size(), 32, [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) {
-          if (eps_[i].done()) eps_[i].Reset(ConfigFor(i + 7));
-          eps_[i].Step(kGains);
-        }
-      });
+      const absl::Status ran = pool_.ParallelFor(
+          eps_.size(), env::WorkOrder{}, [&](size_t i) -> uint64_t { return eps_[i].config().substeps; },
+          [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) {
+              if (eps_[i].done()) eps_[i].Reset(ConfigFor(i + 7));
+              eps_[i].Step(kGains);
+            }
+          });
+      if (!ran.ok()) return steps;
       steps += static_cast<int64_t>(eps_.size());
     }
     return steps;
   }
 
  private:
+  static env::SchedulerOptions Options(int workers) {
+    env::SchedulerOptions o;
+    o.workers = workers;
+    o.runners = 1;
+    return o;
+  }
   std::vector<sim::Episode> eps_;
-  env::ThreadPool pool_;
+  env::FairScheduler pool_;
 };
 
 // Unary Step of a batch of n episodes, re-Reset every 200 steps like a client.
@@ -399,7 +408,7 @@ int main(int argc, char** argv) {
   auto channel = grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
   auto stub = v1::EnvService::NewStub(channel);
   const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const int workers = threads > 0 ? threads : std::max(hw - 1, 1);
+  const int workers = threads > 0 ? threads : hw;  // the server's default (EnvCore)
 
   std::vector<std::unique_ptr<Case>> cases;
   const auto wanted = [&](const std::string& name) {
@@ -473,7 +482,7 @@ int main(int argc, char** argv) {
                 "1 thread, %.0f %% of in-process over the pool (%d threads)\n",
                 best->name().c_str(), best->steps_per_s(),
                 100 * best->steps_per_s() / single.steps_per_s(),
-                100 * best->steps_per_s() / pool.steps_per_s(), workers + 1);
+                100 * best->steps_per_s() / pool.steps_per_s(), workers);
     std::printf("best gRPC path (per CPU): %s, %.3f us CPU per env-step = %.0f %% of "
                 "in-process throughput for the same CPU\n",
                 cheapest->name().c_str(), cheapest->cpu_us_per_step(),

@@ -35,7 +35,7 @@ env::EnvServerConfig FuzzConfig() {
   config.limits.max_batch = 24;
   config.limits.idle_expiry_s = 1e-6;  // ReapExpired after each input frees every unary episode
   config.reaper_interval_s = 3600;     // ... and the reaper thread stays out of the way
-  config.inline_batch = 8;             // bigger batches go through the thread pool
+  config.inline_substeps = 40;         // bigger batches go through the scheduler
   return config;
 }
 

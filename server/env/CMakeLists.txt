@@ -1,8 +1,10 @@
-# The environment service: episode registry, sessions, limits, thread pool,
+# The environment service: episode registry, sessions, limits, fair scheduler,
 # the gRPC edge (aeropilot_env) and aeropilot-env-server. The option/proto
 # conversion is aeropilot_protocol's.
 add_library(aeropilot_env
-  thread_pool.cc
+  slice_queue.cc
+  fair_scheduler.cc
+  session_expiry.cc
   episode_registry.cc
   grpc_status.cc
   env_core.cc

@@ -31,6 +31,12 @@ absl::Status Exhausted(const std::string& message) {
   return absl::ResourceExhaustedError(message);
 }
 
+std::string SecondsText(double s) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", s);
+  return buf;
+}
+
 // "<list>[<i>].<member>", e.g. "steps[3].episode_id".
 std::string Field(const char* list, int i, const char* member) {
   std::string s = protocol::ItemPath(list, i);
@@ -118,6 +124,9 @@ v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
   l->set_max_batch(limits.max_batch);
   l->set_idle_expiry_s(limits.idle_expiry_s);
   l->set_max_message_bytes(limits.max_message_bytes);
+  l->set_max_request_substeps(limits.max_request_substeps);
+  l->set_session_idle_timeout_s(limits.session_idle_timeout_s);
+  l->set_session_reclaim_idle_s(limits.session_reclaim_idle_s);
   spec.set_server_version(AEROPILOT_VERSION);
   return spec;
 }
@@ -128,11 +137,19 @@ uint64_t RandomBase() {
          static_cast<uint64_t>(Clock::now().time_since_epoch().count());
 }
 
-int WorkersFor(const EnvServerConfig& config) {
-  if (config.threads > 0) return config.threads;
-  const int hw = static_cast<int>(std::thread::hardware_concurrency());
-  return std::max(hw - 1, 1);  // the calling thread steps too
+SchedulerOptions SchedulingOf(const EnvServerConfig& config) {
+  SchedulerOptions s;
+  // Heavy work steps on the workers only (its callers wait): one per core.
+  s.workers = config.threads > 0 ? config.threads
+                                 : std::max(static_cast<int>(std::thread::hardware_concurrency()), 1);
+  s.runners = config.request_threads;
+  s.inline_substeps = config.inline_substeps;
+  s.slice_substeps = config.slice_substeps;
+  s.max_request_substeps = config.limits.max_request_substeps;
+  return s;
 }
+
+uint64_t ResetItemCost(size_t) { return kResetItemSubsteps; }
 
 struct StepScratch {
   std::vector<Slot*> slots;
@@ -161,7 +178,7 @@ EnvCore::EnvCore(const EnvServerConfig& config)
     : config_(config),
       spec_(BuildSpec(config.limits)),
       registry_(config.limits.max_episodes),
-      pool_(WorkersFor(config)),
+      scheduler_(SchedulingOf(config)),
       seed_counter_(0),
       seed_base_(RandomBase()) {
   if (std::isfinite(config_.limits.idle_expiry_s) && config_.limits.idle_expiry_s > 0) {
@@ -294,7 +311,9 @@ absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
   auto* results = response->mutable_results();
   results->Reserve(n);
   for (int i = 0; i < n; ++i) results->Add();
-  pool_.ParallelFor(n, config_.inline_batch, [&](size_t begin, size_t end) {
+  const absl::Status ran = scheduler_.ParallelFor(
+      n, caller.work, [&](size_t i) -> uint64_t { return slots[i]->episode.config().substeps; },
+      [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
       const auto& item = request.steps(static_cast<int>(i));
       sim::Episode& episode = slots[i]->episode;
@@ -304,6 +323,7 @@ absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
                            results->Mutable(static_cast<int>(i)));
     }
   });
+  if (!ran.ok()) return ran;  // nothing stepped
   if (!caller.is_session()) {
     const int64_t now = NowNs();
     for (Slot* s : slots) s->last_used_ns.store(now, std::memory_order_relaxed);
@@ -360,15 +380,20 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
     return Exhausted("episodes: creating " + std::to_string(new_count) +
                      " episodes would exceed the per-session limit of " +
                      std::to_string(config_.limits.max_episodes_per_session) + " (" +
-                     std::to_string(caller.episodes.size()) + " live on this stream)");
+                     std::to_string(caller.episodes.size()) +
+                     " live on this stream; max-episodes-per-session)");
   }
   auto& fresh = scratch.fresh;
   fresh.clear();
-  if (!registry_.Allocate(new_count, &fresh)) {
+  // A full server first ends Session streams idle long enough, then retries.
+  if (!registry_.Allocate(new_count, &fresh) &&
+      !(reclaim_ && reclaim_() > 0 && registry_.Allocate(new_count, &fresh))) {
     return Exhausted("episodes: creating " + std::to_string(new_count) +
                      " episodes would exceed the server limit of " +
-                     std::to_string(registry_.capacity()) + " (" +
-                     std::to_string(registry_.live()) + " live)");
+                     std::to_string(registry_.capacity()) + " (max-episodes; " +
+                     std::to_string(registry_.live()) + " live; Session streams idle " +
+                     SecondsText(config_.limits.session_reclaim_idle_s) +
+                     " s are ended to make room, session-reclaim-idle-s)");
   }
   {
     size_t k = 0;
@@ -398,7 +423,8 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
   auto* results = response->mutable_episodes();
   results->Reserve(n);
   for (int i = 0; i < n; ++i) results->Add();
-  pool_.ParallelFor(n, config_.inline_batch, [&](size_t begin, size_t end) {
+  const absl::Status ran = scheduler_.ParallelFor(n, caller.work, ResetItemCost,
+                                                  [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
       const sim::EpisodeConfig episode_config = ResolveEpisodeConfig(requests[i], seeds[i]);
       Slot& slot = *slots[i];
@@ -409,6 +435,11 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
       protocol::FillResolvedOptions(requests[i], episode_config, r->mutable_options());
     }
   });
+  if (!ran.ok()) {  // nothing reset
+    locks.UnlockAll();
+    registry_.Abandon(fresh);
+    return ran;
+  }
   const int64_t now = NowNs();
   for (int i = 0; i < n; ++i) {
     Slot& slot = *slots[i];

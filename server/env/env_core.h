@@ -8,6 +8,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -17,7 +18,7 @@
 #include "aeropilot/v1/env.pb.h"
 #include "server/env/config.h"
 #include "server/env/episode_registry.h"
-#include "server/env/thread_pool.h"
+#include "server/env/fair_scheduler.h"
 
 namespace aeropilot::env {
 
@@ -28,8 +29,13 @@ struct Caller {
   // Session streams only: the ids of the live episodes the stream owns. Used
   // by one request at a time (a stream processes its messages in order).
   std::unordered_set<EpisodeId> episodes;
+  // How this caller's work is scheduled (client, deadline, deferral).
+  WorkOrder work;
   bool is_session() const { return owner != kUnaryOwner; }
 };
+
+// A Reset item's work, in substeps, for scheduling and max_request_substeps.
+inline constexpr uint64_t kResetItemSubsteps = 8;
 
 class EnvCore {
  public:
@@ -54,8 +60,14 @@ class EnvCore {
   // this; tests may too). Returns how many.
   uint32_t ReapExpired();
 
+  // Called when a Reset finds the server full: ends idle Session streams
+  // (their episodes freed) and returns how many it ended. Set once,
+  // before serving (the Session transport's).
+  void SetSessionReclaimer(std::function<uint32_t()> reclaim) { reclaim_ = std::move(reclaim); }
+
   Caller& unary_caller() { return unary_; }
-  int workers() const { return pool_.workers(); }
+  FairScheduler& scheduler() { return scheduler_; }
+  int workers() const { return scheduler_.workers(); }
   uint32_t live_episodes() const { return registry_.live(); }
 
  private:
@@ -65,8 +77,9 @@ class EnvCore {
   const EnvServerConfig config_;
   const v1::GetSpecResponse spec_;
   EpisodeRegistry registry_;
-  ThreadPool pool_;
+  FairScheduler scheduler_;
   Caller unary_;
+  std::function<uint32_t()> reclaim_;
 
   std::atomic<uint64_t> next_session_{1};
   std::atomic<uint64_t> seed_counter_;

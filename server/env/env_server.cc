@@ -57,6 +57,13 @@ absl::Status ValidateConfig(const EnvServerConfig& c) {
   if (l.max_episodes_per_session < 1) return bad("max-episodes-per-session: must be >= 1");
   if (l.max_batch < 1) return bad("max-batch: must be >= 1");
   if (!(l.idle_expiry_s > 0)) return bad("idle-expiry-s: must be > 0 (inf: never)");
+  if (l.max_request_substeps < 1) return bad("max-request-substeps: must be >= 1");
+  if (!(l.session_idle_timeout_s > 0)) return bad("session-idle-timeout-s: must be > 0 (inf: never)");
+  if (!(l.session_reclaim_idle_s >= 0)) {
+    return bad("session-reclaim-idle-s: must be >= 0 (inf: never)");
+  }
+  if (c.request_threads < 1) return bad("request-threads: must be >= 1");
+  if (c.slice_substeps < 1) return bad("slice-substeps: must be >= 1");
   if (l.max_message_bytes < (64u << 10) || l.max_message_bytes > (1u << 31) - 1) {
     return bad("max-message-bytes: must be in [65536, 2147483647]");
   }

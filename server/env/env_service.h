@@ -7,6 +7,7 @@
 
 #include "aeropilot/v1/env.grpc.pb.h"
 #include "server/env/env_core.h"
+#include "server/env/session_expiry.h"
 
 namespace aeropilot::env {
 
@@ -60,13 +61,16 @@ class EnvServiceImpl final : public v1::EnvService::CallbackService {
 
  private:
   EnvCore* core_;
+  SessionExpiry expiry_;  // of this service's Session streams
   ArenaMessageAllocator<v1::ResetRequest, v1::ResetResponse> reset_allocator_;
   ArenaMessageAllocator<v1::StepRequest, v1::StepResponse> step_allocator_;
 };
 
 // Answers one Session message into `response` (request_id echoed; an error
-// becomes an in-band Error). Exposed for tests.
-void AnswerSessionRequest(EnvCore& core, Caller& caller, const v1::SessionRequest& request,
+// becomes an in-band Error) and returns true; false (response cleared) if
+// the work was deferred (caller.work.may_defer: answer it again from a
+// runner without it). Exposed for tests.
+bool AnswerSessionRequest(EnvCore& core, Caller& caller, const v1::SessionRequest& request,
                           v1::SessionResponse* response);
 
 }  // namespace aeropilot::env

@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   app.add_option("--port", port, "Port, overriding the one in --address")
       ->check(CLI::Range(0, 65535));
   app.add_option("--threads", config.threads,
-                 "Stepping worker threads (0: hardware threads - 1; the calling thread steps too)")
+                 "Stepping worker threads (0: one per hardware thread)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1024));
   app.add_option("--max-episodes", config.limits.max_episodes, "Live episodes per server")
@@ -54,6 +54,27 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-message-bytes", config.limits.max_message_bytes,
                  "Max gRPC message size, received and sent")
+      ->capture_default_str();
+  app.add_option("--max-request-substeps", config.limits.max_request_substeps,
+                 "Work of one Reset/Step: the sum over its episodes of their substeps "
+                 "(RESOURCE_EXHAUSTED past it)")
+      ->capture_default_str();
+  app.add_option("--session-idle-timeout-s", config.limits.session_idle_timeout_s,
+                 "A Session stream that sends nothing this long is ended, its episodes freed "
+                 "(inf: never)")
+      ->capture_default_str();
+  app.add_option("--session-reclaim-idle-s", config.limits.session_reclaim_idle_s,
+                 "When the server is full, Session streams idle this long are ended for room "
+                 "(inf: never)")
+      ->capture_default_str();
+  app.add_option("--request-threads", config.request_threads,
+                 "Threads that run heavy requests (each waits for its slices); at most this many "
+                 "heavy requests run at once, in turn across clients")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--slice-substeps", config.slice_substeps,
+                 "Heavy requests step in slices of about this much work (substeps), handed out "
+                 "round-robin across clients")
       ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical, off")
       ->capture_default_str()

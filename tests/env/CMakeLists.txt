@@ -8,3 +8,4 @@ aeropilot_test(env_divergence_test SOURCES env_divergence_test.cc LIBS aeropilot
 aeropilot_test(env_server_test SOURCES env_server_test.cc
   LIBS aeropilot_env aeropilot_health_proto)
 add_dependencies(env_server_test aeropilot-env-server)
+aeropilot_test(fair_scheduler_test SOURCES fair_scheduler_test.cc LIBS aeropilot_env)

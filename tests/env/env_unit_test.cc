@@ -1,4 +1,4 @@
-// Pieces of the env server without gRPC: thread pool, episode registry (ids,
+// Pieces of the env server without gRPC: episode registry (ids,
 // generations, free list, limits, idle reaping), lock ordering, conversions.
 #include <algorithm>
 #include <atomic>
@@ -12,51 +12,9 @@
 #include "server/env/env_core.h"
 #include "server/env/env_server.h"
 #include "server/env/episode_registry.h"
-#include "server/env/thread_pool.h"
 
 namespace aeropilot::env {
 namespace {
-
-TEST(EnvThreadPool, CoversTheRangeOnceFromManyCallers) {
-  ThreadPool pool(3);
-  std::vector<std::thread> callers;
-  std::atomic<int> bad{0};
-  for (int c = 0; c < 4; ++c) {
-    callers.emplace_back([&, c] {
-      for (int rep = 0; rep < 200; ++rep) {
-        const size_t n = static_cast<size_t>(1 + (rep * 37 + c) % 3000);
-        std::vector<std::atomic<int>> hits(n);
-        pool.ParallelFor(n, 16, [&](size_t b, size_t e) {
-          for (size_t i = b; i < e; ++i) hits[i].fetch_add(1);
-        });
-        for (auto& h : hits) {
-          if (h.load() != 1) ++bad;
-        }
-      }
-    });
-  }
-  for (auto& t : callers) t.join();
-  EXPECT_EQ(bad.load(), 0);
-}
-
-TEST(EnvThreadPool, SmallRangesRunInlineAndZeroWorkersWork) {
-  ThreadPool pool(2);
-  const auto me = std::this_thread::get_id();
-  bool inline_ran = false;
-  pool.ParallelFor(10, 32, [&](size_t b, size_t e) {
-    EXPECT_EQ(b, 0u);
-    EXPECT_EQ(e, 10u);
-    inline_ran = std::this_thread::get_id() == me;
-  });
-  EXPECT_TRUE(inline_ran);
-  ThreadPool none(0);
-  size_t sum = 0;
-  none.ParallelFor(1000, 1, [&](size_t b, size_t e) {
-    for (size_t i = b; i < e; ++i) sum += i;
-  });
-  EXPECT_EQ(sum, 999u * 1000u / 2u);
-  pool.ParallelFor(0, 1, [](size_t, size_t) { FAIL(); });
-}
 
 TEST(EnvRegistry, IdsEncodeSlotAndGeneration) {
   EpisodeRegistry r(1000);
@@ -198,7 +156,7 @@ TEST(EnvConfig, AddressesAndLimitsAreValidated) {
 TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
   EnvServerConfig config;
   config.threads = 2;
-  config.inline_batch = 4;  // make small batches use the pool too
+  config.inline_substeps = 20;  // make small batches use the scheduler too
   config.limits.max_episodes = 2000;
   config.limits.max_episodes_per_session = 300;
   config.limits.idle_expiry_s = 0.05;
