@@ -37,7 +37,7 @@ struct EnvServerConfig {
   // work (substeps) step on the calling thread; heavier ones run on runner
   // threads, in slices of at most slice_substeps handed out round-robin
   // across clients. At most request_threads heavy requests run at once.
-  uint64_t inline_substeps = 1024;
+  uint64_t inline_substeps = 2048;
   uint64_t slice_substeps = 16384;
   int request_threads = 16;
   // Interval of the idle-lease reaper; 0: min(idle_expiry_s / 4, 1 s).

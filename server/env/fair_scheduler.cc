@@ -88,6 +88,14 @@ absl::Status FairScheduler::ParallelFor(size_t n, const WorkOrder& order,
   std::unique_lock<std::mutex> lock(mu_);
   slices_.Push(order.tenant, &job);
   work_cv_.notify_all();
+  // The caller steps its own request too (no thread sits idle waiting), the
+  // workers add slices in turn across clients.
+  while (std::optional<Slice> own = slices_.NextOf(&job, Now())) {
+    lock.unlock();
+    fn(own->begin, own->end);
+    lock.lock();
+    SliceQueue::Finish(*own);
+  }
   done_cv_.wait(lock, [&] { return job.done(); });
   return job.cancelled ? NotStarted() : absl::OkStatus();
 }

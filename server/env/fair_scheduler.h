@@ -1,8 +1,9 @@
 // Runs the stepping of many clients' requests so that none starves another
 // (issue 13, class 8). Two kinds of threads:
 // - stepping workers run slices of heavy requests, round-robin across
-//   tenants (SliceQueue): a client's small request waits for at most one
-//   slice of each other busy client;
+//   tenants (SliceQueue), while each request's waiting caller steps slices
+//   of its own request: a client's request waits for at most one slice of
+//   each other busy client;
 // - runners run whole request bodies (validation, locking, waiting for
 //   their slices) that the gRPC edge hands over with Submit, so gRPC's own
 //   threads, which also answer health checks, never wait on stepping.
@@ -40,7 +41,7 @@ struct WorkOrder {
 struct SchedulerOptions {
   int workers = 1;                         // stepping threads (0: all work inline)
   int runners = 16;                        // request-body threads
-  uint64_t inline_substeps = 1024;         // work run on the calling thread
+  uint64_t inline_substeps = 2048;         // work run on the calling thread
   uint64_t slice_substeps = 16384;         // work of one slice, at most (about)
   uint64_t max_request_substeps = ~0ull;   // RESOURCE_EXHAUSTED past it
 };

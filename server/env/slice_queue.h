@@ -32,6 +32,7 @@ struct SliceJob {
   const std::function<void(size_t, size_t)>* run = nullptr;  // the work (for the driver)
   uint64_t slice_budget = 1;  // a slice stops once its items cost this much
   Deadline deadline = Deadline::max();
+  TenantId tenant = 0;  // set by Push
 
   // Progress, kept by SliceQueue and its driver.
   size_t next = 0;          // first item not yet handed out
@@ -58,6 +59,11 @@ class SliceQueue {
   // appended to `cancelled` (the driver wakes their waiters).
   std::optional<Slice> Next(Deadline now, std::vector<SliceJob*>* cancelled);
 
+  // The next slice of `job` itself, out of turn (its waiting caller steps its
+  // own request too), or nullopt if all of it is handed out or it was
+  // cancelled (past its deadline before it started; then job->cancelled).
+  std::optional<Slice> NextOf(SliceJob* job, Deadline now);
+
   // A slice handed out by Next has run; true if its job is now done.
   static bool Finish(const Slice& slice);
 
@@ -65,6 +71,11 @@ class SliceQueue {
   size_t tenants() const { return ring_.size(); }
 
  private:
+  static Slice Cut(SliceJob* job);
+  // Takes a job that needs no more turns (all handed out, or cancelled) out
+  // of its tenant's queue, and the tenant out of the ring if it has no more.
+  void Retire(SliceJob* job);
+
   std::unordered_map<TenantId, std::deque<SliceJob*>> jobs_;  // tenants with unsliced work
   std::deque<TenantId> ring_;  // those tenants, in turn order
 };

@@ -149,6 +149,9 @@ TEST(EnvServerBinary, ConfigFileAndSigint) {
       << "max-episodes = 100\n"
       << "max-episodes-per-session = 10\n"
       << "idle-expiry-s = 12.5\n"
+      << "max-request-substeps = 50000\n"
+      << "session-idle-timeout-s = 90\n"
+      << "session-reclaim-idle-s = 7.5\n"
       << "log-level = \"error\"\n"
       << "shutdown-grace-s = 0.2\n";
   }
@@ -162,6 +165,9 @@ TEST(EnvServerBinary, ConfigFileAndSigint) {
   EXPECT_EQ(spec.limits().max_episodes_per_server(), 100u);
   EXPECT_EQ(spec.limits().max_episodes_per_session(), 10u);
   EXPECT_EQ(spec.limits().idle_expiry_s(), 12.5);
+  EXPECT_EQ(spec.limits().max_request_substeps(), 50000u);
+  EXPECT_EQ(spec.limits().session_idle_timeout_s(), 90.0);
+  EXPECT_EQ(spec.limits().session_reclaim_idle_s(), 7.5);
   p.Signal(SIGINT);
   EXPECT_EQ(p.Wait(), 0);
   std::remove(path.c_str());

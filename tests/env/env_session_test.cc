@@ -226,5 +226,76 @@ TEST(EnvSession, StepThroughStreamEqualsInProcess) {
   EXPECT_TRUE(s.End().ok());
 }
 
+// Messages over the inline budget are answered from a runner thread (the
+// fair scheduler): pipelined heavy and light messages still come back in
+// order, with the same results as stepping in process.
+TEST(EnvSession, HeavyMessagesAnsweredFromRunnersStayInOrderAndExact) {
+  EnvServerConfig config = TestConfig();
+  config.inline_substeps = 64;  // 40 episodes x 20 substeps: a heavy step
+  config.slice_substeps = 100;  // several slices per step
+  TestServer t(config);
+  SessionClient s(t.stub());
+  v1::EpisodeOptions o = Options(5);
+  o.set_substeps(20);
+  const auto ids = s.ResetIds(NewEpisodes(40, o));  // 40 x 8: a heavy reset too
+  ASSERT_EQ(ids.size(), 40u);
+  const auto converted = protocol::ToEpisodeRequest(o);
+  ASSERT_TRUE(converted.ok()) << converted.status();
+  std::vector<sim::Episode> local(ids.size());
+  for (auto& e : local) e.Reset(sim::ResolveEpisodeConfig(*converted, 0));
+  constexpr int kSteps = 6;
+  for (int k = 0; k < kSteps; ++k) {
+    v1::SessionRequest heavy;
+    heavy.set_request_id(100 + 2 * k);
+    *heavy.mutable_step() = StepAll(ids);
+    ASSERT_TRUE(s.Send(heavy));
+    v1::SessionRequest light;
+    light.set_request_id(101 + 2 * k);
+    light.mutable_spec();
+    ASSERT_TRUE(s.Send(light));
+  }
+  for (int k = 0; k < kSteps; ++k) {
+    v1::SessionResponse r;
+    ASSERT_TRUE(s.Receive(&r));
+    ASSERT_EQ(r.request_id(), static_cast<uint64_t>(100 + 2 * k));
+    ASSERT_TRUE(r.has_step()) << r.error().message();
+    ASSERT_EQ(r.step().results_size(), 40);
+    for (size_t i = 0; i < local.size(); ++i) {
+      const auto outcome = local[i].Step(kGoodGains());
+      v1::EpisodeResult want;
+      protocol::FillResult(ids[i], local[i], outcome, &want);
+      ExpectSameResult(r.step().results(static_cast<int>(i)), want);
+    }
+    ASSERT_TRUE(s.Receive(&r));
+    EXPECT_EQ(r.request_id(), static_cast<uint64_t>(101 + 2 * k));
+    EXPECT_TRUE(r.has_spec());
+  }
+  EXPECT_TRUE(s.End().ok());
+  EXPECT_EQ(t.core().live_episodes(), 0u);
+}
+
+// A request over max_request_substeps is refused in-band, naming the limit,
+// with nothing stepped.
+TEST(EnvSession, WorkOverTheRequestLimitIsRefusedNamingIt) {
+  EnvServerConfig config = TestConfig();
+  config.limits.max_request_substeps = 1000;
+  TestServer t(config);
+  SessionClient s(t.stub());
+  v1::EpisodeOptions o = Options(9);
+  o.set_substeps(100);
+  const auto ids = s.ResetIds(NewEpisodes(11, o));
+  const auto refused = s.Step(StepAll(ids));
+  ASSERT_TRUE(refused.has_error());
+  EXPECT_EQ(refused.error().code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(refused.error().message().find("work of 1100 substeps"), std::string::npos)
+      << refused.error().message();
+  EXPECT_NE(refused.error().message().find("max-request-substeps of 1000"), std::string::npos);
+  const std::vector<uint64_t> ten(ids.begin(), ids.begin() + 10);
+  const auto ok = s.Step(StepAll(ten));
+  ASSERT_TRUE(ok.has_step()) << ok.error().message();
+  for (const auto& r : ok.step().results()) EXPECT_EQ(r.state().step(), 1u);  // the refused one did nothing
+  EXPECT_TRUE(s.End().ok());
+}
+
 }  // namespace
 }  // namespace aeropilot::env::testing

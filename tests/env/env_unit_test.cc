@@ -142,6 +142,18 @@ TEST(EnvConfig, AddressesAndLimitsAreValidated) {
   c.limits.idle_expiry_s = -1;
   EXPECT_EQ(ValidateConfig(c).message(), "idle-expiry-s: must be > 0 (inf: never)");
   c = {};
+  c.limits.max_request_substeps = 0;
+  EXPECT_EQ(ValidateConfig(c).message(), "max-request-substeps: must be >= 1");
+  c = {};
+  c.limits.session_idle_timeout_s = 0;
+  EXPECT_EQ(ValidateConfig(c).message(), "session-idle-timeout-s: must be > 0 (inf: never)");
+  c = {};
+  c.limits.session_reclaim_idle_s = std::nan("");
+  EXPECT_EQ(ValidateConfig(c).message(), "session-reclaim-idle-s: must be >= 0 (inf: never)");
+  c = {};
+  c.request_threads = 0;
+  EXPECT_EQ(ValidateConfig(c).message(), "request-threads: must be >= 1");
+  c = {};
   c.address = "nowhere";
   EnvServer server(c);
   const absl::Status refused = server.Start();

@@ -130,6 +130,31 @@ TEST(SliceQueue, AJobPastItsDeadlineBeforeItStartsIsCancelledWhole) {
   EXPECT_TRUE(started.done() && !started.cancelled);
 }
 
+TEST(SliceQueue, ACallerTakesItsOwnJobsSlicesOutOfTurn) {
+  SliceQueue queue;
+  SliceJob a = Job(30, 10), mine = Job(20, 10);
+  queue.Push(1, &a);
+  queue.Push(2, &mine);
+  std::vector<SliceJob*> cancelled;
+  const Slice own1 = *queue.NextOf(&mine, T0());
+  EXPECT_EQ(own1.begin, 0u);
+  EXPECT_EQ(own1.end, 10u);
+  const Slice own2 = *queue.NextOf(&mine, T0());
+  EXPECT_EQ(own2.end, 20u);
+  EXPECT_FALSE(queue.NextOf(&mine, T0()).has_value());  // all handed out
+  EXPECT_EQ(queue.tenants(), 1u);  // tenant 2 has no turn left to take
+  EXPECT_FALSE(SliceQueue::Finish(own1));
+  EXPECT_TRUE(SliceQueue::Finish(own2));
+  EXPECT_EQ(Order(queue, {{'a', &a}}), "aaa");
+  // Past its deadline before it started: cancelled, and out of the ring.
+  SliceJob late = Job(5, 10, T0() - seconds(1));
+  queue.Push(3, &late);
+  EXPECT_FALSE(queue.NextOf(&late, T0()).has_value());
+  EXPECT_TRUE(late.cancelled && late.done());
+  EXPECT_TRUE(queue.empty());
+  EXPECT_FALSE(queue.Next(T0(), &cancelled).has_value());
+}
+
 SchedulerOptions Options(int workers) {
   SchedulerOptions o;
   o.workers = workers;

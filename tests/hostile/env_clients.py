@@ -74,6 +74,44 @@ class HeavyClient(threading.Thread):
         self._halt.set()
 
 
+class HeavySession(threading.Thread):
+    """Steps `n` episodes of `substeps` over a Session stream until stopped."""
+
+    def __init__(self, target, n, substeps):
+        super().__init__(daemon=True)
+        self.channel = channel(target)
+        self._requests = queue.SimpleQueue()
+        self._responses = stub(self.channel).Session(iter(self._requests.get, None))
+        reset = env_pb2.SessionRequest(request_id=1)
+        for _ in range(n):
+            reset.reset.episodes.add().options.substeps = substeps
+        self._requests.put(reset)
+        first = next(self._responses)
+        assert first.WhichOneof("kind") == "reset", first.error
+        self.request = env_pb2.SessionRequest()
+        self.request.step.CopyFrom(step_request([e.episode_id for e in first.reset.episodes]))
+        self.steps, self.errors = 0, []
+        self._halt = threading.Event()
+
+    def run(self):
+        try:
+            while not self._halt.is_set():
+                self.request.request_id = self.steps + 2
+                self._requests.put(self.request)
+                response = next(self._responses)
+                if response.WhichOneof("kind") != "step":
+                    self.errors.append(str(response.error))
+                    return
+                self.steps += 1
+        except grpc.RpcError as e:
+            self.errors.append(f"{e.code()}: {e.details()}")
+        finally:
+            self._requests.put(None)
+
+    def stop(self):
+        self._halt.set()
+
+
 class IdleSession:
     """A Session stream that resets `n` episodes and then sends nothing."""
 

@@ -11,9 +11,13 @@ import grpc
 from aeropilot.v1 import env_pb2_grpc
 
 # Large vector batches exceed gRPC's 4 MiB default; the server enforces its own limit.
+# A Step is not idempotent, so no retry policy may reach the channel from DNS: with the
+# resolver's service config off, gRPC re-sends a call only transparently, when it never
+# reached the server (docs/protocol.md, "When a step counts").
 _CHANNEL_OPTIONS = [
     ("grpc.max_receive_message_length", -1),
     ("grpc.max_send_message_length", -1),
+    ("grpc.service_config_disable_resolution", 1),
 ]
 _TOKEN_MIN, _TOKEN_MAX = 16, 4096  # rpc/bearer_token.h
 
