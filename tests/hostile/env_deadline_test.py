@@ -17,7 +17,7 @@ def test_a_step_whose_deadline_passed_while_queued_is_not_applied():
     try:
         ch = channel(server.target)
         s = stub(ch)
-        ids = reset(s, 2048, substeps=1)  # 2048 substeps: over the inline budget
+        ids = reset(s, 2048, substeps=2)  # 4096 substeps: over the inline budget
         heavy = HeavyClient(server.target, 4096, 1000)  # ~1 s or more per Step on one worker
         heavy.start()
         assert wait_for(lambda: heavy.steps >= 1, timeout=60), heavy.errors
