@@ -282,7 +282,8 @@ absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
 
   LockSet locks;
   scratch.lock_order.assign(slots.begin(), slots.end());
-  locks.LockAll(scratch.lock_order);
+  // A caller on gRPC's threads does not wait for episodes busy elsewhere.
+  if (!locks.LockAll(scratch.lock_order, !caller.work.may_defer)) return DeferredStatus();
 
   // Validate every item before stepping any (all-or-nothing).
   for (int i = 0; i < n; ++i) {
@@ -404,7 +405,11 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
 
   LockSet locks;
   scratch.lock_order.assign(slots.begin(), slots.end());
-  locks.LockAll(scratch.lock_order);
+  // A caller on gRPC's threads does not wait for episodes busy elsewhere.
+  if (!locks.LockAll(scratch.lock_order, !caller.work.may_defer)) {
+    registry_.Abandon(fresh);
+    return DeferredStatus();
+  }
   for (int i = 0; i < n; ++i) {
     const EpisodeId id = request.episodes(i).episode_id();
     if (id == 0) continue;

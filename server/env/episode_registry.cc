@@ -126,17 +126,23 @@ uint32_t EpisodeRegistry::ReapIdle(int64_t cutoff_ns) {
   return reaped;
 }
 
-void LockSet::LockAll(std::vector<Slot*>& slots) {
+bool LockSet::LockAll(std::vector<Slot*>& slots, bool wait) {
   std::sort(slots.begin(), slots.end(),
             [](const Slot* a, const Slot* b) { return a->index < b->index; });
   locked_.reserve(locked_.size() + slots.size());
   const Slot* previous = nullptr;
   for (Slot* s : slots) {
     if (s == previous) continue;
-    s->mu.lock();
+    if (wait) {
+      s->mu.lock();
+    } else if (!s->mu.try_lock()) {
+      UnlockAll();
+      return false;
+    }
     locked_.push_back(s);
     previous = s;
   }
+  return true;
 }
 
 void LockSet::UnlockAll() {

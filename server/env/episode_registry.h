@@ -117,7 +117,9 @@ class LockSet {
   LockSet& operator=(const LockSet&) = delete;
 
   // `slots` may hold duplicates and be in any order; it is sorted in place.
-  void LockAll(std::vector<Slot*>& slots);
+  // With wait false, takes the locks only if none is held elsewhere: false
+  // (and nothing locked) if one is busy.
+  bool LockAll(std::vector<Slot*>& slots, bool wait = true);
   void UnlockAll();
 
  private:

@@ -282,3 +282,76 @@ TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
 
 }  // namespace
 }  // namespace aeropilot::env
+
+namespace aeropilot::env {
+namespace {
+
+v1::StepRequest StepOfAll(const std::vector<uint64_t>& ids) {
+  v1::StepRequest r;
+  for (uint64_t id : ids) {
+    auto* item = r.add_steps();
+    item->set_episode_id(id);
+    for (double g : {1.2, 0.01, 5.0, -0.25}) item->add_action(g);
+  }
+  return r;
+}
+
+// A caller that may defer (gRPC's threads) never waits for episodes a heavy
+// request holds: its Step and Reset come back deferred (for a runner), with
+// nothing changed; a caller that may not defer waits and is served.
+TEST(EnvCoreScheduling, BusyEpisodesDeferInsteadOfBlockingGrpcThreads) {
+  EnvServerConfig config;
+  config.threads = 1;
+  EnvCore core(config);
+  v1::ResetRequest reset;
+  for (int i = 0; i < 512; ++i) {
+    auto* o = reset.add_episodes()->mutable_options();
+    o->set_substeps(1000);
+    o->set_max_steps(100000);  // the light steps below never truncate it
+  }
+  v1::ResetResponse created;
+  ASSERT_TRUE(core.Reset(reset, core.unary_caller(), &created).ok());
+  std::vector<uint64_t> ids;
+  for (const auto& e : created.episodes()) ids.push_back(e.episode_id());
+  const uint32_t live = core.live_episodes();
+
+  std::atomic<bool> heavy_done{false};
+  std::thread heavy([&] {  // 512 x 1000 substeps: long enough to be seen busy
+    for (int k = 0; k < 20 && !heavy_done; ++k) {
+      v1::StepResponse r;
+      EXPECT_TRUE(core.Step(StepOfAll(ids), core.unary_caller(), &r).ok());
+    }
+  });
+  Caller grpc_thread;
+  grpc_thread.work.may_defer = true;
+  bool step_deferred = false, reset_deferred = false;
+  for (int k = 0; k < 100000 && !(step_deferred && reset_deferred); ++k) {
+    v1::StepResponse r;
+    const absl::Status s = core.Step(StepOfAll({ids[7]}), grpc_thread, &r);
+    ASSERT_TRUE(s.ok() || IsDeferred(s)) << s;
+    step_deferred |= IsDeferred(s);
+    v1::ResetRequest again;
+    again.add_episodes()->set_episode_id(ids[3]);
+    again.add_episodes();  // and a new one: abandoned when deferred
+    v1::ResetResponse rr;
+    const absl::Status t = core.Reset(again, grpc_thread, &rr);
+    ASSERT_TRUE(t.ok() || IsDeferred(t)) << t;
+    reset_deferred |= IsDeferred(t);
+    if (t.ok()) {
+      v1::CloseRequest c;
+      c.add_episode_ids(rr.episodes(1).episode_id());
+      v1::CloseResponse cr;
+      ASSERT_TRUE(core.Close(c, core.unary_caller(), &cr).ok());
+    }
+    EXPECT_EQ(core.live_episodes(), live);
+  }
+  heavy_done = true;
+  heavy.join();
+  EXPECT_TRUE(step_deferred);
+  EXPECT_TRUE(reset_deferred);
+  v1::StepResponse r;
+  EXPECT_TRUE(core.Step(StepOfAll({ids[7]}), core.unary_caller(), &r).ok());
+}
+
+}  // namespace
+}  // namespace aeropilot::env
