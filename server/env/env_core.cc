@@ -465,6 +465,16 @@ absl::Status EnvCore::Close(const v1::CloseRequest& request, Caller& caller,
   if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
     return BatchTooLarge("episode_ids", n, config_.limits.max_batch);
   }
+  if (caller.work.may_defer) {
+    // On gRPC's threads, episodes busy in another request send this one to a
+    // runner rather than wait (checked before any is closed).
+    for (int i = 0; i < n; ++i) {
+      Slot* slot = registry_.SlotFor(request.episode_ids(i));
+      if (slot == nullptr) continue;
+      if (!slot->mu.try_lock()) return DeferredStatus();
+      slot->mu.unlock();
+    }
+  }
   uint32_t closed = 0;
   for (int i = 0; i < n; ++i) {
     const EpisodeId id = request.episode_ids(i);

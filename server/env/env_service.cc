@@ -42,6 +42,7 @@ int64_t Rows(const v1::ResetRequest& r) {
   return (r.episodes_size() + static_cast<int64_t>(r.columns().episode_ids().size() / 8)) *
          static_cast<int64_t>(kResetItemSubsteps);
 }
+int64_t Rows(const v1::CloseRequest&) { return 0; }  // no stepping
 int64_t Rows(const v1::SessionRequest& r) {
   switch (r.kind_case()) {
     case v1::SessionRequest::kStep: return Rows(r.step());
@@ -351,8 +352,7 @@ grpc::ServerUnaryReactor* EnvServiceImpl::Step(grpc::CallbackServerContext* cont
 grpc::ServerUnaryReactor* EnvServiceImpl::Close(grpc::CallbackServerContext* context,
                                                 const v1::CloseRequest* request,
                                                 v1::CloseResponse* response) {
-  return FinishWith(context,
-                    Answered("Close", core_->Close(*request, core_->unary_caller(), response)));
+  return Serve("Close", core_, context, request, response, &EnvCore::Close);
 }
 
 grpc::ServerUnaryReactor* EnvServiceImpl::Stats(grpc::CallbackServerContext* context,

@@ -297,8 +297,8 @@ v1::StepRequest StepOfAll(const std::vector<uint64_t>& ids) {
 }
 
 // A caller that may defer (gRPC's threads) never waits for episodes a heavy
-// request holds: its Step and Reset come back deferred (for a runner), with
-// nothing changed; a caller that may not defer waits and is served.
+// request holds: its Step, Reset and Close come back deferred (for a
+// runner), with nothing changed; a caller that may not defer waits and is served.
 TEST(EnvCoreScheduling, BusyEpisodesDeferInsteadOfBlockingGrpcThreads) {
   EnvServerConfig config;
   config.threads = 1;
@@ -324,8 +324,18 @@ TEST(EnvCoreScheduling, BusyEpisodesDeferInsteadOfBlockingGrpcThreads) {
   });
   Caller grpc_thread;
   grpc_thread.work.may_defer = true;
-  bool step_deferred = false, reset_deferred = false;
-  for (int k = 0; k < 100000 && !(step_deferred && reset_deferred); ++k) {
+  Caller other_stream;  // a stream naming episodes it does not own: Close skips them
+  other_stream.owner = 999;
+  other_stream.work.may_defer = true;
+  bool step_deferred = false, reset_deferred = false, close_deferred = false;
+  for (int k = 0; k < 100000 && !(step_deferred && reset_deferred && close_deferred); ++k) {
+    v1::CloseRequest foreign;
+    foreign.add_episode_ids(ids[11]);
+    v1::CloseResponse fr;
+    const absl::Status c = core.Close(foreign, other_stream, &fr);
+    ASSERT_TRUE(c.ok() || IsDeferred(c)) << c;
+    close_deferred |= IsDeferred(c);
+    EXPECT_EQ(fr.closed(), 0u);
     v1::StepResponse r;
     const absl::Status s = core.Step(StepOfAll({ids[7]}), grpc_thread, &r);
     ASSERT_TRUE(s.ok() || IsDeferred(s)) << s;
@@ -349,6 +359,7 @@ TEST(EnvCoreScheduling, BusyEpisodesDeferInsteadOfBlockingGrpcThreads) {
   heavy.join();
   EXPECT_TRUE(step_deferred);
   EXPECT_TRUE(reset_deferred);
+  EXPECT_TRUE(close_deferred);
   v1::StepResponse r;
   EXPECT_TRUE(core.Step(StepOfAll({ids[7]}), core.unary_caller(), &r).ok());
 }
