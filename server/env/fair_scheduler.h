@@ -4,8 +4,9 @@
 //   tenants (SliceQueue), while each request's waiting caller steps slices
 //   of its own request: a client's request waits for at most one slice of
 //   each other busy client;
-// - runners run whole request bodies (validation, locking, waiting for
-//   their slices) that the gRPC edge hands over with Submit, so gRPC's own
+// - runners run whole request bodies (validation, locking, stepping their
+//   own slices, waiting for the rest) that the gRPC edge hands over with
+//   Submit, so gRPC's own
 //   threads, which also answer health checks, never wait on stepping.
 //   Bodies are admitted round-robin across tenants too, at most
 //   kBodiesPerTenant of one tenant at once.
@@ -56,7 +57,6 @@ class FairScheduler {
   FairScheduler& operator=(const FairScheduler&) = delete;
 
   int workers() const { return static_cast<int>(workers_.size()); }
-  const SchedulerOptions& options() const { return options_; }
 
   // Calls fn(begin, end) over disjoint ranges covering [0, n), item i
   // costing cost(i) substeps, and returns when all have run. Errors, with
