@@ -14,7 +14,7 @@ from conftest import ENV_SERVER, LimitedServer, wait_for
 from env_clients import IdleSession, channel, reset, stub
 from aeropilot.v1 import env_pb2
 
-RECLAIM_S = 2.0
+RECLAIM_S = 4.0  # long enough for the four streams to be set up and the refusal seen first
 
 
 def _live(s):
