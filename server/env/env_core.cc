@@ -26,6 +26,12 @@
 namespace aeropilot::env {
 namespace {
 
+std::string SecondsText(double s) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", s);
+  return buf;
+}
+
 // The sim's spec plus this server's limits and version.
 v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
   v1::GetSpecResponse spec;
@@ -36,6 +42,9 @@ v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
   l->set_max_batch(limits.max_batch);
   l->set_idle_expiry_s(limits.idle_expiry_s);
   l->set_max_message_bytes(limits.max_message_bytes);
+  l->set_max_request_substeps(limits.max_request_substeps);
+  l->set_session_idle_timeout_s(limits.session_idle_timeout_s);
+  l->set_session_reclaim_idle_s(limits.session_reclaim_idle_s);
   spec.set_server_version(AEROPILOT_VERSION);
   return spec;
 }
@@ -46,11 +55,19 @@ uint64_t RandomBase() {
          static_cast<uint64_t>(Clock::now().time_since_epoch().count());
 }
 
-int WorkersFor(const EnvServerConfig& config) {
-  if (config.threads > 0) return config.threads;
-  const int hw = static_cast<int>(std::thread::hardware_concurrency());
-  return std::max(hw - 1, 1);  // the calling thread steps too
+SchedulerOptions SchedulingOf(const EnvServerConfig& config) {
+  SchedulerOptions s;
+  // Heavy work steps on the workers only (its callers wait): one per core.
+  s.workers = config.threads > 0 ? config.threads
+                                 : std::max(static_cast<int>(std::thread::hardware_concurrency()), 1);
+  s.runners = config.request_threads;
+  s.inline_substeps = config.inline_substeps;
+  s.slice_substeps = config.slice_substeps;
+  s.max_request_substeps = config.limits.max_request_substeps;
+  return s;
 }
+
+uint64_t ResetItemCost(size_t) { return kResetItemSubsteps; }
 
 struct StepScratch {
   StepBatch batch;
@@ -80,7 +97,7 @@ EnvCore::EnvCore(const EnvServerConfig& config)
     : config_(config),
       spec_(BuildSpec(config.limits)),
       registry_(config.limits.max_episodes),
-      pool_(WorkersFor(config)),
+      scheduler_(SchedulingOf(config)),
       seed_counter_(0),
       seed_base_(RandomBase()) {
   if (std::isfinite(config_.limits.idle_expiry_s) && config_.limits.idle_expiry_s > 0) {
@@ -182,7 +199,8 @@ absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
 
   LockSet locks;
   scratch.lock_order.assign(slots.begin(), slots.end());
-  locks.LockAll(scratch.lock_order);
+  // A caller on gRPC's threads does not wait for episodes busy elsewhere.
+  if (!locks.LockAll(scratch.lock_order, !caller.work.may_defer)) return DeferredStatus();
 
   // Validate every row before stepping any (all-or-nothing).
   for (int i = 0; i < n; ++i) {
@@ -207,13 +225,16 @@ absl::Status EnvCore::Step(const v1::StepRequest& request, Caller& caller,
   }
 
   StepResults results(batch, response);
-  pool_.ParallelFor(n, config_.inline_batch, [&](size_t begin, size_t end) {
+  const absl::Status ran = scheduler_.ParallelFor(
+      n, caller.work, [&](size_t i) -> uint64_t { return slots[i]->episode.config().substeps; },
+      [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
       const int row = static_cast<int>(i);
       sim::Episode& episode = slots[i]->episode;
       results.Put(row, batch.id(row), episode, episode.Step(batch.action(row)));
     }
   });
+  if (!ran.ok()) return ran;  // nothing stepped
   if (!caller.is_session()) {
     const int64_t now = NowNs();
     for (Slot* s : slots) s->last_used_ns.store(now, std::memory_order_relaxed);
@@ -260,15 +281,20 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
         list + ": creating " + std::to_string(new_count) +
         " episodes would exceed the per-session limit of " +
         std::to_string(config_.limits.max_episodes_per_session) + " (" +
-        std::to_string(caller.episodes.size()) + " live on this stream)");
+        std::to_string(caller.episodes.size()) +
+        " live on this stream; max-episodes-per-session)");
   }
   auto& fresh = scratch.fresh;
   fresh.clear();
-  if (!registry_.Allocate(new_count, &fresh)) {
-    return absl::ResourceExhaustedError(list + ": creating " + std::to_string(new_count) +
-                                        " episodes would exceed the server limit of " +
-                                        std::to_string(registry_.capacity()) + " (" +
-                                        std::to_string(registry_.live()) + " live)");
+  // A full server first ends Session streams idle long enough, then retries.
+  if (!registry_.Allocate(new_count, &fresh) &&
+      !(reclaim_ && reclaim_() > 0 && registry_.Allocate(new_count, &fresh))) {
+    return absl::ResourceExhaustedError(
+        list + ": creating " + std::to_string(new_count) +
+        " episodes would exceed the server limit of " + std::to_string(registry_.capacity()) +
+        " (max-episodes; " + std::to_string(registry_.live()) + " live; Session streams idle " +
+        SecondsText(config_.limits.session_reclaim_idle_s) +
+        " s are ended to make room, session-reclaim-idle-s)");
   }
   {
     size_t k = 0;
@@ -279,7 +305,11 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
 
   LockSet locks;
   scratch.lock_order.assign(slots.begin(), slots.end());
-  locks.LockAll(scratch.lock_order);
+  // A caller on gRPC's threads does not wait for episodes busy elsewhere.
+  if (!locks.LockAll(scratch.lock_order, !caller.work.may_defer)) {
+    registry_.Abandon(fresh);
+    return DeferredStatus();
+  }
   for (int i = 0; i < n; ++i) {
     const EpisodeId id = batch.id(i);
     if (id == 0) continue;
@@ -298,7 +328,8 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
     seeds[i] = batch.request(i).seed ? *batch.request(i).seed : FreshSeed();
   }
   ResetResults results(batch, response);
-  pool_.ParallelFor(n, config_.inline_batch, [&](size_t begin, size_t end) {
+  const absl::Status ran = scheduler_.ParallelFor(n, caller.work, ResetItemCost,
+                                                  [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
       const int row = static_cast<int>(i);
       const sim::EpisodeConfig episode_config = ResolveEpisodeConfig(batch.request(row), seeds[i]);
@@ -307,6 +338,11 @@ absl::Status EnvCore::Reset(const v1::ResetRequest& request, Caller& caller,
       results.Put(row, slot.id(), slot.episode, batch.request(row), episode_config);
     }
   });
+  if (!ran.ok()) {  // nothing reset
+    locks.UnlockAll();
+    registry_.Abandon(fresh);
+    return ran;
+  }
   const int64_t now = NowNs();
   for (int i = 0; i < n; ++i) {
     Slot& slot = *slots[i];
@@ -326,6 +362,16 @@ absl::Status EnvCore::Close(const v1::CloseRequest& request, Caller& caller,
   const int n = request.episode_ids_size();
   if (static_cast<uint32_t>(n) > config_.limits.max_batch) {
     return BatchTooLarge("episode_ids", static_cast<size_t>(n), config_.limits.max_batch);
+  }
+  if (caller.work.may_defer) {
+    // On gRPC's threads, episodes busy in another request send this one to a
+    // runner rather than wait (checked before any is closed).
+    for (int i = 0; i < n; ++i) {
+      Slot* slot = registry_.SlotFor(request.episode_ids(i));
+      if (slot == nullptr) continue;
+      if (!slot->mu.try_lock()) return DeferredStatus();
+      slot->mu.unlock();
+    }
   }
   uint32_t closed = 0;
   for (int i = 0; i < n; ++i) {

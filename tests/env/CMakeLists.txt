@@ -9,3 +9,4 @@ aeropilot_test(env_server_test SOURCES env_server_test.cc
   LIBS aeropilot_env aeropilot_health_proto)
 add_dependencies(env_server_test aeropilot-env-server)
 aeropilot_test(env_columns_test SOURCES env_columns_test.cc LIBS aeropilot_env)
+aeropilot_test(fair_scheduler_test SOURCES fair_scheduler_test.cc LIBS aeropilot_env)

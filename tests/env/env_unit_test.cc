@@ -1,4 +1,4 @@
-// Pieces of the env server without gRPC: thread pool, episode registry (ids,
+// Pieces of the env server without gRPC: episode registry (ids,
 // generations, free list, limits, idle reaping), lock ordering, conversions.
 #include <algorithm>
 #include <atomic>
@@ -12,51 +12,9 @@
 #include "server/env/env_core.h"
 #include "server/env/env_server.h"
 #include "server/env/episode_registry.h"
-#include "server/env/thread_pool.h"
 
 namespace aeropilot::env {
 namespace {
-
-TEST(EnvThreadPool, CoversTheRangeOnceFromManyCallers) {
-  ThreadPool pool(3);
-  std::vector<std::thread> callers;
-  std::atomic<int> bad{0};
-  for (int c = 0; c < 4; ++c) {
-    callers.emplace_back([&, c] {
-      for (int rep = 0; rep < 200; ++rep) {
-        const size_t n = static_cast<size_t>(1 + (rep * 37 + c) % 3000);
-        std::vector<std::atomic<int>> hits(n);
-        pool.ParallelFor(n, 16, [&](size_t b, size_t e) {
-          for (size_t i = b; i < e; ++i) hits[i].fetch_add(1);
-        });
-        for (auto& h : hits) {
-          if (h.load() != 1) ++bad;
-        }
-      }
-    });
-  }
-  for (auto& t : callers) t.join();
-  EXPECT_EQ(bad.load(), 0);
-}
-
-TEST(EnvThreadPool, SmallRangesRunInlineAndZeroWorkersWork) {
-  ThreadPool pool(2);
-  const auto me = std::this_thread::get_id();
-  bool inline_ran = false;
-  pool.ParallelFor(10, 32, [&](size_t b, size_t e) {
-    EXPECT_EQ(b, 0u);
-    EXPECT_EQ(e, 10u);
-    inline_ran = std::this_thread::get_id() == me;
-  });
-  EXPECT_TRUE(inline_ran);
-  ThreadPool none(0);
-  size_t sum = 0;
-  none.ParallelFor(1000, 1, [&](size_t b, size_t e) {
-    for (size_t i = b; i < e; ++i) sum += i;
-  });
-  EXPECT_EQ(sum, 999u * 1000u / 2u);
-  pool.ParallelFor(0, 1, [](size_t, size_t) { FAIL(); });
-}
 
 TEST(EnvRegistry, IdsEncodeSlotAndGeneration) {
   EpisodeRegistry r(1000);
@@ -184,6 +142,18 @@ TEST(EnvConfig, AddressesAndLimitsAreValidated) {
   c.limits.idle_expiry_s = -1;
   EXPECT_EQ(ValidateConfig(c).message(), "idle-expiry-s: must be > 0 (inf: never)");
   c = {};
+  c.limits.max_request_substeps = 0;
+  EXPECT_EQ(ValidateConfig(c).message(), "max-request-substeps: must be >= 1");
+  c = {};
+  c.limits.session_idle_timeout_s = 0;
+  EXPECT_EQ(ValidateConfig(c).message(), "session-idle-timeout-s: must be > 0 (inf: never)");
+  c = {};
+  c.limits.session_reclaim_idle_s = std::nan("");
+  EXPECT_EQ(ValidateConfig(c).message(), "session-reclaim-idle-s: must be >= 0 (inf: never)");
+  c = {};
+  c.request_threads = 0;
+  EXPECT_EQ(ValidateConfig(c).message(), "request-threads: must be >= 1");
+  c = {};
   c.address = "nowhere";
   EnvServer server(c);
   const absl::Status refused = server.Start();
@@ -198,7 +168,7 @@ TEST(EnvConfig, AddressesAndLimitsAreValidated) {
 TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
   EnvServerConfig config;
   config.threads = 2;
-  config.inline_batch = 4;  // make small batches use the pool too
+  config.inline_substeps = 20;  // make small batches use the scheduler too
   config.limits.max_episodes = 2000;
   config.limits.max_episodes_per_session = 300;
   config.limits.idle_expiry_s = 0.05;
@@ -308,6 +278,90 @@ TEST(EnvCoreStress, ConcurrentCallersKeepTheRegistryConsistent) {
   core.Stats(&stats);
   EXPECT_EQ(stats.live_sessions(), 0u);
   EXPECT_GT(stats.env_steps(), 0u);
+}
+
+}  // namespace
+}  // namespace aeropilot::env
+
+namespace aeropilot::env {
+namespace {
+
+v1::StepRequest StepOfAll(const std::vector<uint64_t>& ids) {
+  v1::StepRequest r;
+  for (uint64_t id : ids) {
+    auto* item = r.add_steps();
+    item->set_episode_id(id);
+    for (double g : {1.2, 0.01, 5.0, -0.25}) item->add_action(g);
+  }
+  return r;
+}
+
+// A caller that may defer (gRPC's threads) never waits for episodes a heavy
+// request holds: its Step, Reset and Close come back deferred (for a
+// runner), with nothing changed; a caller that may not defer waits and is served.
+TEST(EnvCoreScheduling, BusyEpisodesDeferInsteadOfBlockingGrpcThreads) {
+  EnvServerConfig config;
+  config.threads = 1;
+  EnvCore core(config);
+  v1::ResetRequest reset;
+  for (int i = 0; i < 512; ++i) {
+    auto* o = reset.add_episodes()->mutable_options();
+    o->set_substeps(1000);
+    o->set_max_steps(100000);  // the light steps below never truncate it
+  }
+  v1::ResetResponse created;
+  ASSERT_TRUE(core.Reset(reset, core.unary_caller(), &created).ok());
+  std::vector<uint64_t> ids;
+  for (const auto& e : created.episodes()) ids.push_back(e.episode_id());
+  const uint32_t live = core.live_episodes();
+
+  std::atomic<bool> heavy_done{false};
+  std::thread heavy([&] {  // 512 x 1000 substeps: long enough to be seen busy
+    for (int k = 0; k < 20 && !heavy_done; ++k) {
+      v1::StepResponse r;
+      EXPECT_TRUE(core.Step(StepOfAll(ids), core.unary_caller(), &r).ok());
+    }
+  });
+  Caller grpc_thread;
+  grpc_thread.work.may_defer = true;
+  Caller other_stream;  // a stream naming episodes it does not own: Close skips them
+  other_stream.owner = 999;
+  other_stream.work.may_defer = true;
+  bool step_deferred = false, reset_deferred = false, close_deferred = false;
+  for (int k = 0; k < 100000 && !(step_deferred && reset_deferred && close_deferred); ++k) {
+    v1::CloseRequest foreign;
+    foreign.add_episode_ids(ids[11]);
+    v1::CloseResponse fr;
+    const absl::Status c = core.Close(foreign, other_stream, &fr);
+    ASSERT_TRUE(c.ok() || IsDeferred(c)) << c;
+    close_deferred |= IsDeferred(c);
+    EXPECT_EQ(fr.closed(), 0u);
+    v1::StepResponse r;
+    const absl::Status s = core.Step(StepOfAll({ids[7]}), grpc_thread, &r);
+    ASSERT_TRUE(s.ok() || IsDeferred(s)) << s;
+    step_deferred |= IsDeferred(s);
+    v1::ResetRequest again;
+    again.add_episodes()->set_episode_id(ids[3]);
+    again.add_episodes();  // and a new one: abandoned when deferred
+    v1::ResetResponse rr;
+    const absl::Status t = core.Reset(again, grpc_thread, &rr);
+    ASSERT_TRUE(t.ok() || IsDeferred(t)) << t;
+    reset_deferred |= IsDeferred(t);
+    if (t.ok()) {
+      v1::CloseRequest c;
+      c.add_episode_ids(rr.episodes(1).episode_id());
+      v1::CloseResponse cr;
+      ASSERT_TRUE(core.Close(c, core.unary_caller(), &cr).ok());
+    }
+    EXPECT_EQ(core.live_episodes(), live);
+  }
+  heavy_done = true;
+  heavy.join();
+  EXPECT_TRUE(step_deferred);
+  EXPECT_TRUE(reset_deferred);
+  EXPECT_TRUE(close_deferred);
+  v1::StepResponse r;
+  EXPECT_TRUE(core.Step(StepOfAll({ids[7]}), core.unary_caller(), &r).ok());
 }
 
 }  // namespace
