@@ -7,6 +7,7 @@ add_library(aeropilot_env
   grpc_status.cc
   env_core.cc
   env_service.cc
+  env_metrics.cc
   env_server.cc)
 target_include_directories(aeropilot_env PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(aeropilot_env PRIVATE AEROPILOT_VERSION="${PROJECT_VERSION}")
@@ -16,6 +17,9 @@ target_link_libraries(aeropilot_env PUBLIC
 
 # TLS / mTLS / bearer-token credentials (rpc).
 target_link_libraries(aeropilot_env PUBLIC aeropilot_rpc)
+
+# Prometheus metrics (--metrics-address).
+target_link_libraries(aeropilot_env PUBLIC aeropilot_metrics)
 
 add_executable(aeropilot-env-server main.cc)
 target_link_libraries(aeropilot-env-server PRIVATE aeropilot_env CLI11::CLI11)

@@ -33,6 +33,8 @@ struct EnvServerConfig {
   int keepalive_timeout_ms = 10000;
   // TLS / mTLS / bearer token (docs/security.md); default plaintext, no token.
   rpc::ServerSecurityOptions security;
+  // IP:PORT of the Prometheus /metrics endpoint (metrics/); empty: no metrics.
+  std::string metrics_address;
 };
 
 // OK if the settings are usable, else INVALID_ARGUMENT "<flag>: <why>".

@@ -1,6 +1,8 @@
 #include "server/env/env_server.h"
 
+#include "metrics/rpc_metrics_interceptor.h"
 #include "rpc/parse_status_interceptor.h"
+#include "server/env/env_metrics.h"
 #include "rpc/server_security.h"
 
 #include <malloc.h>
@@ -80,6 +82,12 @@ absl::Status EnvServer::Start() {
       rpc::MakeServerCredentials(config_.security, config_.address);
   if (!credentials.ok()) return credentials.status();
 
+  if (!config_.metrics_address.empty()) {
+    absl::StatusOr<std::unique_ptr<metrics::MetricsEndpoint>> endpoint =
+        metrics::MetricsEndpoint::Start(config_.metrics_address);
+    if (!endpoint.ok()) return endpoint.status();
+    metrics_ = *std::move(endpoint);
+  }
   core_ = std::make_unique<EnvCore>(config_);
   service_ = std::make_unique<EnvServiceImpl>(core_.get());
 
@@ -104,6 +112,8 @@ absl::Status EnvServer::Start() {
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(rpc::MakeParseStatusInterceptorFactory());
+  // Last: it records the status the interceptors before it left.
+  if (metrics_) interceptors.push_back(metrics::MakeRpcMetricsInterceptorFactory(&metrics_->rpc()));
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   server_ = builder.BuildAndStart();
   if (!server_ || port_ == 0) {
@@ -112,6 +122,7 @@ absl::Status EnvServer::Start() {
                                   " (port already in use, or not an address of this host)");
   }
   bound_address_ = host + ":" + std::to_string(port_);
+  if (metrics_) metrics_->Register(MakeEnvCoreMetrics(core_.get()));
   SetServing(true);
   return absl::OkStatus();
 }

@@ -14,6 +14,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "metrics/metrics_endpoint.h"
 #include "server/env/config.h"
 #include "server/env/env_core.h"
 #include "server/env/env_service.h"
@@ -51,14 +52,16 @@ class EnvServer {
   using ServiceFactory = std::function<std::unique_ptr<grpc::Service>(EnvCore*)>;
   void AddService(ServiceFactory factory) { service_factories_.push_back(std::move(factory)); }
 
-  // Binds and starts serving. Errors: INVALID_ARGUMENT for settings that
-  // ValidateConfig refuses or unusable TLS files, UNAVAILABLE if the address
-  // cannot be listened on.
+  // Binds and starts serving (and the metrics endpoint, if configured).
+  // Errors: INVALID_ARGUMENT for settings that ValidateConfig refuses or
+  // unusable TLS files, UNAVAILABLE if an address cannot be listened on.
   absl::Status Start();
 
   int port() const { return port_; }
   // HOST:PORT with the port actually bound (e.g. "127.0.0.1:41377").
   const std::string& address() const { return bound_address_; }
+  // IP:PORT of the /metrics endpoint with its bound port ("" without metrics).
+  std::string metrics_address() const { return metrics_ ? metrics_->address() : ""; }
 
   // Health of "" and "aeropilot.v1.EnvService" (SERVING after Start).
   void SetServing(bool serving);
@@ -71,6 +74,7 @@ class EnvServer {
 
  private:
   EnvServerConfig config_;
+  std::unique_ptr<metrics::MetricsEndpoint> metrics_;  // outlives the server's calls
   std::unique_ptr<EnvCore> core_;
   std::unique_ptr<EnvServiceImpl> service_;
   std::vector<ServiceFactory> service_factories_;

@@ -7,6 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "metrics/rejections.h"
 #include "server/env/grpc_status.h"
 
 namespace aeropilot::env {
@@ -18,6 +19,9 @@ grpc::ServerUnaryReactor* FinishWith(grpc::CallbackServerContext* context, grpc:
   reactor->Finish(std::move(status));
   return reactor;
 }
+
+// Where a Session message answered with an error is counted (metrics/).
+constexpr const char* kSessionPath = "/aeropilot.v1.EnvService/Session";
 
 // Logs a rejected call and answers it with gRPC's status.
 grpc::Status Answered(const char* rpc, const absl::Status& status) {
@@ -202,6 +206,7 @@ void AnswerSessionRequest(EnvCore& core, Caller& caller, const v1::SessionReques
   }
   if (!status.ok()) {
     const grpc::Status answer = Answered("Session", status);
+    metrics::CountRejectedInStream(kSessionPath, answer.error_code(), answer.error_message());
     auto* error = response->mutable_error();  // replaces any partial answer
     error->set_code(static_cast<int32_t>(answer.error_code()));
     error->set_message(answer.error_message());

@@ -3,8 +3,8 @@
 // DeepMind's dm_env_rpc.v1.Environment when built with it).
 //
 //   aeropilot-env-server --address 127.0.0.1:0
-// prints "listening on 127.0.0.1:PORT" on stdout once it serves; logs go to
-// stderr. SIGINT/SIGTERM: health NOT_SERVING, --drain-s pause, then a graceful
+// prints "listening on 127.0.0.1:PORT" on stdout once it serves (then, with
+// --metrics-address, "metrics on http://IP:PORT/metrics"); logs go to stderr. SIGINT/SIGTERM: health NOT_SERVING, --drain-s pause, then a graceful
 // shutdown that lets running calls finish for --shutdown-grace-s; exit 0.
 #include <pthread.h>
 #include <signal.h>
@@ -18,6 +18,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "metrics/metrics_flags.h"
 #include "rpc/security_flags.h"
 #include "rpc/shutdown_flags.h"
 #include "server/env/env_server.h"
@@ -59,6 +60,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--server-id", config.server_id, "Identity reported by Stats (default: host name)");
+  aeropilot::metrics::AddMetricsFlags(app, &config.metrics_address);
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &config.security);
   CLI11_PARSE(app, argc, argv);
@@ -97,6 +99,9 @@ int main(int argc, char** argv) {
                config.limits.idle_expiry_s, server.core().workers());
   spdlog::info("access: {}", aeropilot::rpc::DescribeServerSecurity(config.security));
   std::cout << "listening on " << server.address() << std::endl;
+  if (!server.metrics_address().empty()) {
+    std::cout << "metrics on http://" << server.metrics_address() << "/metrics" << std::endl;
+  }
 
   int sig = 0;
   sigwait(&signals, &sig);

@@ -31,7 +31,7 @@ target_link_libraries(aeropilot_eval_service PUBLIC
 
 add_executable(aeropilot-eval-server main.cc)
 target_link_libraries(aeropilot-eval-server PRIVATE
-  aeropilot_eval_service aeropilot_rpc CLI11::CLI11 spdlog::spdlog)
+  aeropilot_eval_service aeropilot_rpc aeropilot_metrics CLI11::CLI11 spdlog::spdlog)
 install(TARGETS aeropilot-eval-server RUNTIME DESTINATION bin)
 # Found there by the server when the source tree's copy is absent.
 install(FILES data/baseline_gains.csv DESTINATION share/aeropilot)

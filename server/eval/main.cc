@@ -13,6 +13,9 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include "metrics/metrics_endpoint.h"
+#include "metrics/metrics_flags.h"
+#include "metrics/rpc_metrics_interceptor.h"
 #include "rpc/parse_status_interceptor.h"
 #include "rpc/security_flags.h"
 #include "rpc/shutdown_flags.h"
@@ -37,6 +40,7 @@ int main(int argc, char** argv) {
   int max_message_mb = 256;
   aeropilot::rpc::ShutdownOptions shutdown;
   aeropilot::rpc::ServerSecurityOptions security;
+  std::string metrics_address;
   app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
   app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
       ->capture_default_str();
@@ -55,6 +59,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--allow-checkpoint-paths", opt.allow_checkpoint_paths,
                "let Policy.checkpoint_path read files on this server");
+  aeropilot::metrics::AddMetricsFlags(app, &metrics_address);
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
@@ -78,6 +83,16 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  std::unique_ptr<aeropilot::metrics::MetricsEndpoint> metrics;
+  if (!metrics_address.empty()) {
+    auto endpoint = aeropilot::metrics::MetricsEndpoint::Start(metrics_address);
+    if (!endpoint.ok()) {
+      spdlog::error("{}", std::string(endpoint.status().message()));
+      return 2;
+    }
+    metrics = *std::move(endpoint);
+  }
+
   aeropilot::eval::EvalServiceImpl service(opt);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
@@ -90,6 +105,10 @@ int main(int argc, char** argv) {
   builder.RegisterService(&service);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(aeropilot::rpc::MakeParseStatusInterceptorFactory());
+  // Last: it records the status the interceptors before it left.
+  if (metrics) {
+    interceptors.push_back(aeropilot::metrics::MakeRpcMetricsInterceptorFactory(&metrics->rpc()));
+  }
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
@@ -102,6 +121,7 @@ int main(int argc, char** argv) {
   const std::string host = address.substr(0, address.rfind(':'));
   spdlog::info("aeropilot-eval-server listening on {}:{}, {}, baseline {}", host, port,
                aeropilot::rpc::DescribeServerSecurity(security), baseline_table);
+  if (metrics) spdlog::info("metrics on http://{}/metrics", metrics->address());
 
   std::thread waiter([&] {
     int sig = 0;

@@ -21,12 +21,14 @@ LAYERS = {
     "server/sim": [],
     "nn": [],
     "rpc": [],
+    # Prometheus metrics: endpoint, gRPC interceptor, rejections, scraped values.
+    "metrics": [],
     "server/protocol": ["server/sim"],
-    "server/env": ["server/sim", "server/protocol", "rpc"],
+    "server/env": ["server/sim", "server/protocol", "rpc", "metrics"],
     "server/dm_env_rpc": ["server/env", "server/sim", "server/protocol"],
     # The env server's main registers the transports (EnvService, dm_env_rpc).
-    "server/env/main.cc": ["server/env", "server/dm_env_rpc", "rpc"],
-    "server/eval": ["server/sim", "server/protocol", "nn", "rpc"],
+    "server/env/main.cc": ["server/env", "server/dm_env_rpc", "rpc", "metrics"],
+    "server/eval": ["server/sim", "server/protocol", "nn", "rpc", "metrics"],
     "trainer": ["nn", "rpc"],
     "tools/gainfit": ["server/sim"],
     "tools/baseline": ["server/eval", "server/sim"],
@@ -37,7 +39,7 @@ LAYERS = {
 FREE = ["tests", "bench", "fuzz"]
 # Header-only helpers every layer may use.
 UNIVERSAL = ["util"]
-PROJECT_ROOTS = ["server", "nn", "rpc", "util", "trainer", "tools", "deploy", "tests", "bench", "fuzz"]
+PROJECT_ROOTS = ["server", "nn", "rpc", "metrics", "util", "trainer", "tools", "deploy", "tests", "bench", "fuzz"]
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
 
 

@@ -1,0 +1,23 @@
+// A gRPC server interceptor that counts and times every call in RpcMetrics:
+// the call starts when gRPC creates the interceptor (before its request is
+// read), ends at the status it sends (as other interceptors left it: register
+// this factory after any that modify the status, e.g. the parse-status
+// interceptor), or, for a call that ends with no status sent (the client
+// went away), when gRPC destroys the call, counted CANCELLED. Every call type
+// is intercepted, streams included: a stream pays one hook per message batch
+// (no lock, no clock), and its start and end like a unary call.
+#pragma once
+
+#include <memory>
+
+#include <grpcpp/support/server_interceptor.h>
+
+#include "metrics/rpc_metrics.h"
+
+namespace aeropilot::metrics {
+
+// `metrics` must outlive the server the factory is given to.
+std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>
+MakeRpcMetricsInterceptorFactory(RpcMetrics* metrics);
+
+}  // namespace aeropilot::metrics
