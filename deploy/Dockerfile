@@ -21,6 +21,7 @@ RUN apt-get update -q \
       libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler \
       libeigen3-dev libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev \
       libgtest-dev libgmock-dev libbenchmark-dev \
+      prometheus-cpp-dev \
  && rm -rf /var/lib/apt/lists/*
 
 # Images run on other machines: never -march=native here. The project's one
@@ -50,6 +51,7 @@ FROM debian:bookworm-slim AS runtime
 RUN apt-get update -q \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
       libgrpc++1.51 libprotobuf32 libspdlog1.10 libfmt9 libyaml-cpp0.7 tini \
+      libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system --gid 10001 aeropilot \
  && useradd --system --uid 10001 --gid aeropilot --create-home \

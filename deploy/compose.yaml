@@ -9,7 +9,8 @@
 # Docker's DNS answers "env-server" with one address per replica and gRPC's
 # dns resolver + round_robin policy spreads the trainer's Session streams
 # over them. Servers bind 0.0.0.0 inside their containers; nothing is
-# published on the host except the eval server, on loopback only.
+# published on the host except the eval server, on loopback only. Prometheus
+# metrics on port 9464 of each container (deploy/prometheus/ scrapes them).
 version: "3.8"
 
 x-image: &image
@@ -22,7 +23,8 @@ services:
       context: ..
       dockerfile: deploy/Dockerfile
     command: ["aeropilot-env-server", "--address", "0.0.0.0:50051",
-              "--threads", "${ENV_SERVER_THREADS:-1}", "--drain-s", "1"]
+              "--threads", "${ENV_SERVER_THREADS:-1}", "--drain-s", "1",
+              "--metrics-address", "0.0.0.0:9464"]
     stop_grace_period: 15s
     deploy:
       replicas: 3
@@ -36,7 +38,8 @@ services:
     <<: *image
     command: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
               "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
-              "--allow-checkpoint-paths", "--drain-s", "1"]
+              "--allow-checkpoint-paths", "--drain-s", "1",
+              "--metrics-address", "0.0.0.0:9464"]
     stop_grace_period: 15s
     # Can read trainer checkpoints by path (Policy.checkpoint_path) from the
     # runs volume, read-only; clients may also send the bytes.

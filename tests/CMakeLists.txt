@@ -19,7 +19,7 @@ endfunction()
 set(AEROPILOT_REFERENCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data/reference"
     CACHE PATH "Directory holding cases.json and the reference CSVs")
 
-foreach(dir architecture sim protocol nn env dm_env_rpc eval trainer tools python hardening deploy)
+foreach(dir architecture sim protocol nn env dm_env_rpc eval trainer tools python hardening deploy metrics)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -11,12 +11,14 @@ PACKAGES=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  prometheus-cpp-dev libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0
   python3 python3-grpcio python3-protobuf python3-numpy python3-matplotlib python3-pytest
   python3-yaml python3-venv python3-setuptools
 )
-# Extra packages for the full test run (sanitizers, fuzzing, deployment test).
+# Extra packages for the full test run (sanitizers, fuzzing, deployment test;
+# a real Prometheus and promtool for tests/metrics and deploy/prometheus).
 if [[ "${1:-}" == "--test" ]]; then
-  PACKAGES+=(clang libclang-rt-14-dev openssl)
+  PACKAGES+=(clang libclang-rt-14-dev openssl prometheus)
 fi
 
 missing=()

@@ -36,6 +36,8 @@ spec:
   template:
     metadata:
       labels: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: env-server}
+      # Prometheus' kubernetes_sd_configs convention (docs/operations.md).
+      annotations: {prometheus.io/scrape: "true", prometheus.io/port: "9464", prometheus.io/path: /metrics}
     spec:
       # Long enough for --drain-s plus --shutdown-grace-s.
       terminationGracePeriodSeconds: 20
@@ -51,11 +53,14 @@ spec:
           # stated because the memory below is sized from them.
           args: ["aeropilot-env-server", "--address", "0.0.0.0:50051",
                  "--threads", "1", "--drain-s", "5", "--shutdown-grace-s", "10",
-                 "--max-episodes", "16384", "--max-message-bytes", "67108864"]
+                 "--max-episodes", "16384", "--max-message-bytes", "67108864",
+                 "--metrics-address", "0.0.0.0:9464"]
           # Stats.server_id defaults to the host name, which is the pod name.
           ports:
             - name: grpc
               containerPort: 50051
+            - name: metrics
+              containerPort: 9464
           # Kubernetes' own gRPC probe (grpc.health.v1; GA since 1.27). The
           # server reports "aeropilot.v1.EnvService" and "" (the whole
           # server); readiness asks for the service, liveness for the server.

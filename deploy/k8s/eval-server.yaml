@@ -26,6 +26,8 @@ spec:
   template:
     metadata:
       labels: {app.kubernetes.io/name: aeropilot, app.kubernetes.io/component: eval-server}
+      # Prometheus' kubernetes_sd_configs convention (docs/operations.md).
+      annotations: {prometheus.io/scrape: "true", prometheus.io/port: "9464", prometheus.io/path: /metrics}
     spec:
       # Long enough for --drain-s plus --shutdown-grace-s.
       terminationGracePeriodSeconds: 20
@@ -40,10 +42,13 @@ spec:
           imagePullPolicy: IfNotPresent
           args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
                  "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
-                 "--allow-checkpoint-paths", "--drain-s", "5", "--shutdown-grace-s", "10"]
+                 "--allow-checkpoint-paths", "--drain-s", "5", "--shutdown-grace-s", "10",
+                 "--metrics-address", "0.0.0.0:9464"]
           ports:
             - name: grpc
               containerPort: 50051
+            - name: metrics
+              containerPort: 9464
           readinessProbe:
             grpc: {port: 50051}
             periodSeconds: 5
