@@ -7,7 +7,7 @@
 // Prints a table and the ratio of the best gRPC path to in-process stepping.
 //
 //   env_grpc_bench [--seconds S] [--rounds R] [--target HOST:PORT] [--threads N]
-//                  [--json FILE] [--only SUBSTRING]
+//                  [--json FILE] [--only SUBSTRING] [--metrics]
 //
 // Without --target the server runs in this process on a loopback port (its
 // threads and the client's share the machine, as on one host). Every case is
@@ -19,7 +19,9 @@
 // --max-episodes 32768. "cpu us/step"
 // is this process's CPU time (client plus in-process server) per env-step, a
 // figure that other load hardly changes. --only keeps the in-process cases
-// and the gRPC cases whose name contains SUBSTRING.
+// and the gRPC cases whose name contains SUBSTRING. --metrics gives the
+// in-process server a /metrics endpoint on a free loopback port (what the
+// metrics interceptor costs a call: docs/operations.md).
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -363,6 +365,7 @@ int main(int argc, char** argv) {
   std::string json_path;
   std::string only;
   int threads = 0;
+  bool metrics = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : "0"; };
@@ -372,10 +375,11 @@ int main(int argc, char** argv) {
     else if (a == "--threads") threads = std::stoi(next());
     else if (a == "--json") json_path = next();
     else if (a == "--only") only = next();
+    else if (a == "--metrics") metrics = true;
     else {
       std::fprintf(stderr,
                    "usage: %s [--seconds S] [--rounds R] [--target HOST:PORT] [--threads N] "
-                   "[--json FILE] [--only SUBSTRING]\n",
+                   "[--json FILE] [--only SUBSTRING] [--metrics]\n",
                    argv[0]);
       return 2;
     }
@@ -387,6 +391,7 @@ int main(int argc, char** argv) {
     config.address = "127.0.0.1:0";
     config.threads = threads;
     config.limits.max_episodes = 1 << 16;  // all cases hold ~21,000 episodes at once
+    if (metrics) config.metrics_address = "127.0.0.1:0";
     server = std::make_unique<env::EnvServer>(config);
     if (const absl::Status started = server->Start(); !started.ok()) {
       Fail("server start", std::string(started.message()));

@@ -12,3 +12,5 @@ add_dependencies(metrics_server_test aeropilot-env-server aeropilot-eval-server)
 aeropilot_test(metrics_prometheus_test SOURCES prometheus_test.cc
   LIBS aeropilot_metrics_test_util aeropilot_env aeropilot_proto nlohmann_json::nlohmann_json)
 add_dependencies(metrics_prometheus_test aeropilot-env-server)
+
+aeropilot_test(metrics_unit_test SOURCES limit_name_test.cc LIBS aeropilot_metrics)
