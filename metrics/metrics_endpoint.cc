@@ -47,7 +47,7 @@ absl::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(
 }
 
 MetricsEndpoint::~MetricsEndpoint() {
-  if (rpc_) InstallProcessRpcMetrics(nullptr);
+  if (rpc_) UninstallProcessRpcMetrics(rpc_.get());
   exposer_.reset();  // no scrape runs past this point
 }
 

@@ -13,6 +13,10 @@ void InstallProcessRpcMetrics(RpcMetrics* metrics) {
   process_metrics.store(metrics, std::memory_order_release);
 }
 
+void UninstallProcessRpcMetrics(RpcMetrics* metrics) {
+  process_metrics.compare_exchange_strong(metrics, nullptr, std::memory_order_acq_rel);
+}
+
 void CountRejectedInStream(std::string_view path, grpc::StatusCode code,
                            std::string_view message) {
   if (RpcMetrics* m = process_metrics.load(std::memory_order_acquire)) {

@@ -23,9 +23,10 @@
 
 namespace aeropilot::metrics {
 
-// `metrics` (nullptr: none) must stay valid until it is replaced; the server
-// that owns it installs nullptr before destroying it.
+// The last installed counts; `metrics` must stay valid until it is
+// uninstalled (which does nothing if another has been installed since).
 void InstallProcessRpcMetrics(RpcMetrics* metrics);
+void UninstallProcessRpcMetrics(RpcMetrics* metrics);
 
 // `path` is the stream's method path ("/aeropilot.v1.EnvService/Session").
 void CountRejectedInStream(std::string_view path, grpc::StatusCode code,

@@ -97,7 +97,10 @@ void RpcMetrics::Method::Finished(grpc::StatusCode code, std::string_view messag
   Series& s = SeriesFor(code);
   s.requests->Increment();
   s.duration->Observe(seconds);
-  if (code != grpc::StatusCode::OK) owner_->CountRejected(*this, code, message);
+  // A cancelled call was given up by its client (or its broken stream), not refused.
+  if (code != grpc::StatusCode::OK && code != grpc::StatusCode::CANCELLED) {
+    owner_->CountRejected(*this, code, message);
+  }
 }
 
 void RpcMetrics::CountRejected(Method& method, grpc::StatusCode code, std::string_view message) {

@@ -10,7 +10,8 @@
 // Step" -> "aeropilot.v1.EnvService", "Step"), `code` is the gRPC status name
 // ("OK", "INVALID_ARGUMENT", ...). A call is one request: a unary call, or a
 // whole stream (its duration is the stream's life). A rejected request is a
-// call that ends with a status other than OK, or one message of a stream
+// call that ends with a status other than OK and CANCELLED (a call its
+// client gave up was not refused), or one message of a stream
 // answered with an error while the stream goes on (CountRejected); `limit` is
 // LimitNamedBy(message) for RESOURCE_EXHAUSTED and "" otherwise. Every
 // RESOURCE_EXHAUSTED rejection is also a limit hit; CountLimitHit counts a hit

@@ -2,6 +2,8 @@
 
 #include <chrono>
 
+#include <grpcpp/server_context.h>
+
 namespace aeropilot::metrics {
 namespace {
 
@@ -10,8 +12,8 @@ using Clock = std::chrono::steady_clock;
 
 class RpcMetricsInterceptor final : public grpc::experimental::Interceptor {
  public:
-  explicit RpcMetricsInterceptor(RpcMetrics::Method* method)
-      : method_(method), start_(Clock::now()) {
+  RpcMetricsInterceptor(RpcMetrics::Method* method, grpc::ServerContextBase* context)
+      : method_(method), context_(context), start_(Clock::now()) {
     method_->Started();
   }
   ~RpcMetricsInterceptor() override {
@@ -20,8 +22,14 @@ class RpcMetricsInterceptor final : public grpc::experimental::Interceptor {
 
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
     if (methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_STATUS)) {
-      const grpc::Status status = methods->GetSendStatus();
-      Finish(status.error_code(), status.error_message());
+      // A stream whose client went away is usually finished OK by its
+      // reactor (its reads ended); that status reaches no one.
+      if (context_ != nullptr && context_->IsCancelled()) {
+        Finish(grpc::StatusCode::CANCELLED, "");
+      } else {
+        const grpc::Status status = methods->GetSendStatus();
+        Finish(status.error_code(), status.error_message());
+      }
     }
     methods->Proceed();
   }
@@ -33,6 +41,7 @@ class RpcMetricsInterceptor final : public grpc::experimental::Interceptor {
   }
 
   RpcMetrics::Method* const method_;
+  grpc::ServerContextBase* const context_;
   const Clock::time_point start_;
   bool finished_ = false;
 };
@@ -45,7 +54,8 @@ class RpcMetricsInterceptorFactory final
   grpc::experimental::Interceptor* CreateServerInterceptor(
       grpc::experimental::ServerRpcInfo* info) override {
     const char* path = info->method();
-    return new RpcMetricsInterceptor(&metrics_->ForPath(path != nullptr ? path : ""));
+    return new RpcMetricsInterceptor(&metrics_->ForPath(path != nullptr ? path : ""),
+                                     info->server_context());
   }
 
  private:

@@ -2,8 +2,9 @@
 // the call starts when gRPC creates the interceptor (before its request is
 // read), ends at the status it sends (as other interceptors left it: register
 // this factory after any that modify the status, e.g. the parse-status
-// interceptor), or, for a call that ends with no status sent (the client
-// went away), when gRPC destroys the call, counted CANCELLED. Every call type
+// interceptor). A call the client cancelled counts as CANCELLED whatever
+// the server answered (no one receives it), also when no status is sent
+// (then it ends when gRPC destroys the call). Every call type
 // is intercepted, streams included: a stream pays one hook per message batch
 // (no lock, no clock), and its start and end like a unary call.
 #pragma once

@@ -72,6 +72,8 @@ EnvServer::~EnvServer() {
     Shutdown(std::chrono::milliseconds(0));
     Wait();
   }
+  // Before the core goes: a scrape reads it.
+  metrics_.reset();
 }
 
 absl::Status EnvServer::Start() {

@@ -74,7 +74,7 @@ class EnvServer {
 
  private:
   EnvServerConfig config_;
-  std::unique_ptr<metrics::MetricsEndpoint> metrics_;  // outlives the server's calls
+  std::unique_ptr<metrics::MetricsEndpoint> metrics_;  // stopped first by ~EnvServer
   std::unique_ptr<EnvCore> core_;
   std::unique_ptr<EnvServiceImpl> service_;
   std::vector<ServiceFactory> service_factories_;

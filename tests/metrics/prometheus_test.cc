@@ -111,7 +111,7 @@ TEST(Prometheus, ScrapesAnEnvServerAndSeesItsStepsCounterRise) {
     GTEST_SKIP() << "prometheus is not installed (tools/install_deps.sh --test installs Debian's)";
   }
   ServerProcess env("aeropilot-env-server",
-                    {"--address", "127.0.0.1:0", "--metrics-address", "127.0.0.1:0"});
+                    {"--address", "127.0.0.1:0", "--metrics-address", "127.0.0.1:0", "--drain-s", "0"});
   const std::string address = env.ListeningAddress(std::regex("^listening on (\\S+)$"));
   ASSERT_FALSE(address.empty());
   std::smatch m;

@@ -100,7 +100,7 @@ const std::string kNotAProtobuf = "\xff\xff\xff\xff\x0f not a protobuf";
 
 TEST(EnvServerMetrics, CountersHistogramsAndRejectionsMoveByWhatTheClientsDid) {
   ServerProcess p("aeropilot-env-server", {"--address", "127.0.0.1:0", "--metrics-address",
-                                           "127.0.0.1:0", "--max-batch", "4"});
+                                           "127.0.0.1:0", "--max-batch", "4", "--drain-s", "0"});
   const std::string address = p.ListeningAddress(std::regex("^listening on (\\S+)$"));
   ASSERT_FALSE(address.empty());
   const std::string metrics = MetricsAddress(p.Line());
@@ -166,8 +166,26 @@ TEST(EnvServerMetrics, CountersHistogramsAndRejectionsMoveByWhatTheClientsDid) {
   EXPECT_EQ(after.Value(requests, Call(kEnv, "Step", "INVALID_ARGUMENT")), 2);
   EXPECT_EQ(after.Value(requests, Call(kEnv, "Session", "OK")), 1);  // a stream is one call
   EXPECT_FALSE(after.HasSeries(requests, Call(kEnv, "Step", "UNIMPLEMENTED")));
+  // A stream the client cancels counts CANCELLED (its reactor finishes it OK:
+  // its reads ended), once the server has seen it go (asynchronously, hence
+  // the polling).
+  {
+    SessionClient cancelled(*stub);
+    ASSERT_EQ(cancelled.ResetIds(NewEpisodes(1)).size(), 1u);
+    cancelled.Cancel();
+  }
+  EXPECT_TRUE(env::testing::Eventually([&] {
+    return Scrape(metrics).Value(requests, Call(kEnv, "Session", "CANCELLED")) == 1;
+  })) << "Session OK " << Scrape(metrics).Value(requests, Call(kEnv, "Session", "OK"))
+      << ", in flight "
+      << Scrape(metrics).Value("aeropilot_rpc_requests_in_flight", {{"service", kEnv}, {"method", "Session"}});
+  const Exposition last = Scrape(metrics);
+  EXPECT_EQ(last.Value("aeropilot_env_sessions_opened_total"), 2);
+  EXPECT_EQ(last.Value("aeropilot_env_live_episodes"), 3);
+  // Given up by its client, not refused by the server.
+  EXPECT_EQ(last.families().at("aeropilot_rpc_rejected_requests_total").samples.size(), 3u);
   for (const char* method : {"Reset", "Step", "Session"}) {
-    EXPECT_EQ(after.Value("aeropilot_rpc_requests_in_flight", {{"service", kEnv}, {"method", method}}), 0)
+    EXPECT_EQ(last.Value("aeropilot_rpc_requests_in_flight", {{"service", kEnv}, {"method", method}}), 0)
         << method;
   }
 
@@ -212,7 +230,7 @@ TEST(EnvServerMetrics, OffWithoutTheFlagAndABadAddressStopsTheServerNamingTheFla
 TEST(EvalServerMetrics, EvaluateCallsAreCountedTimedAndRejectedByLimit) {
   ServerProcess p("aeropilot-eval-server",
                   {"--address", "127.0.0.1:0", "--metrics-address", "127.0.0.1:0",
-                   "--max-episodes", "4", "--threads-per-request", "1"});
+                   "--max-episodes", "4", "--threads-per-request", "1", "--drain-s", "0"});
   const std::string address = p.ListeningAddress(std::regex("listening on (127\\.0\\.0\\.1:[0-9]+),"));
   ASSERT_FALSE(address.empty());
   const std::string metrics = MetricsAddress(p.Line());
