@@ -160,6 +160,7 @@ TEST(Prometheus, ScrapesAnEnvServerAndSeesItsStepsCounterRise) {
            "code=\"OK\"}");
   ASSERT_TRUE(steps_ok.has_value());
   EXPECT_GE(*steps_ok, 20);
+  stub.reset();  // a client still connected holds the shutdown to its grace
   env.Stop();
   fs::remove_all(dir);
 }

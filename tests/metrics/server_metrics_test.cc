@@ -208,6 +208,8 @@ TEST(EnvServerMetrics, CountersHistogramsAndRejectionsMoveByWhatTheClientsDid) {
   EXPECT_EQ(after.Value("aeropilot_limit_rejections_total", {{"limit", "episodes"}}), 1);
   EXPECT_EQ(after.Value("aeropilot_limit_rejections_total", {{"limit", "steps"}}), 1);
   EXPECT_EQ(after.families().at("aeropilot_limit_rejections_total").samples.size(), 2u);
+  stub.reset();
+  channel.reset();  // a client still connected holds the shutdown to its grace
   p.Stop();
 }
 
@@ -268,6 +270,8 @@ TEST(EvalServerMetrics, EvaluateCallsAreCountedTimedAndRejectedByLimit) {
   EXPECT_EQ(after.Value(rejected, Rejected(kEval, "Evaluate", "INVALID_ARGUMENT", "")), 1);
   EXPECT_EQ(after.Value("aeropilot_limit_rejections_total", {{"limit", "count"}}), 1);
   EXPECT_FALSE(after.Has("aeropilot_env_steps_total"));  // env metrics are the env server's
+  stub.reset();
+  channel.reset();  // a client still connected holds the shutdown to its grace
   p.Stop();
 }
 
