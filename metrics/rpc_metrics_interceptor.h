@@ -4,7 +4,9 @@
 // this factory after any that modify the status, e.g. the parse-status
 // interceptor). A call the client cancelled counts as CANCELLED whatever
 // the server answered (no one receives it), also when no status is sent
-// (then it ends when gRPC destroys the call). Every call type
+// (then it ends when gRPC destroys the call). For sync and callback services
+// only (it asks ServerContext::IsCancelled at the status, which the async
+// API allows only after its done tag; no server here uses that API). Every call type
 // is intercepted, streams included: a stream pays one hook per message batch
 // (no lock, no clock), and its start and end like a unary call.
 #pragma once
