@@ -13,6 +13,9 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include "metrics/metrics_endpoint.h"
+#include "metrics/metrics_flags.h"
+#include "metrics/rpc_metrics_interceptor.h"
 #include "rpc/parse_status_interceptor.h"
 #include "rpc/security_flags.h"
 #include "rpc/shutdown_flags.h"
@@ -37,6 +40,7 @@ int main(int argc, char** argv) {
   int max_message_mb = 256;
   aeropilot::rpc::ShutdownOptions shutdown;
   aeropilot::rpc::ServerSecurityOptions security;
+  std::string metrics_address;
   app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
   app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
       ->capture_default_str();
@@ -92,6 +96,7 @@ int main(int argc, char** argv) {
                  "--max-message-mb")
       ->check(CLI::Range(1, 2047))
       ->capture_default_str();
+  aeropilot::metrics::AddMetricsFlags(app, &metrics_address);
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
@@ -132,6 +137,16 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  std::unique_ptr<aeropilot::metrics::MetricsEndpoint> metrics;
+  if (!metrics_address.empty()) {
+    auto endpoint = aeropilot::metrics::MetricsEndpoint::Start(metrics_address);
+    if (!endpoint.ok()) {
+      spdlog::error("{}", std::string(endpoint.status().message()));
+      return 2;
+    }
+    metrics = *std::move(endpoint);
+  }
+
   aeropilot::eval::EvalServiceImpl service(opt);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
@@ -144,6 +159,10 @@ int main(int argc, char** argv) {
   builder.RegisterService(&service);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(aeropilot::rpc::MakeParseStatusInterceptorFactory());
+  // Last: it records the status the interceptors before it left.
+  if (metrics) {
+    interceptors.push_back(aeropilot::metrics::MakeRpcMetricsInterceptorFactory(&metrics->rpc()));
+  }
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
@@ -166,6 +185,7 @@ int main(int argc, char** argv) {
                rl.max_request_substeps, rl.max_trajectory_bytes, opt.max_episodes,
                opt.max_trajectories,
                opt.checkpoint_dir ? "under " + opt.checkpoint_dir->path() : std::string("off"));
+  aeropilot::metrics::AddMetricsFlags(app, &metrics_address);
 
   std::thread waiter([&] {
     int sig = 0;
