@@ -185,7 +185,7 @@ int main(int argc, char** argv) {
                rl.max_request_substeps, rl.max_trajectory_bytes, opt.max_episodes,
                opt.max_trajectories,
                opt.checkpoint_dir ? "under " + opt.checkpoint_dir->path() : std::string("off"));
-  aeropilot::metrics::AddMetricsFlags(app, &metrics_address);
+  if (metrics) spdlog::info("metrics on http://{}/metrics", metrics->address());
 
   std::thread waiter([&] {
     int sig = 0;
