@@ -12,6 +12,10 @@ add_library(aeropilot_rpc
   client_security.cc
   security_flags.cc
   parse_status_interceptor.cc
-  shutdown_flags.cc)
+  shutdown_flags.cc
+  server_limits.cc
+  call_admission.cc
+  listener.cc)
 target_include_directories(aeropilot_rpc PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(aeropilot_rpc PUBLIC gRPC::grpc++ CLI11::CLI11 absl::status absl::statusor)
+target_link_libraries(aeropilot_rpc PUBLIC gRPC::grpc++ CLI11::CLI11 absl::status absl::statusor
+  absl::str_format absl::synchronization PRIVATE spdlog::spdlog)

@@ -16,6 +16,9 @@ void AddServerSecurityFlags(CLI::App& app, ServerSecurityOptions* options) {
                     "prefer --auth-token-file)");
   group->add_option("--auth-token-file", options->auth_token_file,
                     "File holding the bearer token (surrounding whitespace ignored)");
+  group->add_flag("--insecure-public", options->insecure_public,
+                  "Allow plaintext without a token on an address other hosts can reach "
+                  "(refused otherwise; logged as a warning)");
 }
 
 void AddClientSecurityFlags(CLI::App& app, ClientSecurityOptions* options,

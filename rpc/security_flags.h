@@ -9,7 +9,8 @@
 
 namespace aeropilot::rpc {
 
-// --tls-cert, --tls-key, --tls-client-ca, --auth-token, --auth-token-file
+// --tls-cert, --tls-key, --tls-client-ca, --auth-token, --auth-token-file,
+// --insecure-public
 // (in an option group "Security"). Cross-flag rules are checked by
 // MakeServerCredentials.
 void AddServerSecurityFlags(CLI::App& app, ServerSecurityOptions* options);

@@ -87,6 +87,14 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
     credentials = grpc::experimental::LocalServerCredentials(IsUnixAddress(address) ? UDS
                                                                                     : LOCAL_TCP);
   } else {
+    if (!IsLoopbackAddress(address) && !options.insecure_public) {
+      return absl::InvalidArgumentError(
+          "--address: '" + address +
+          "' is reachable from other hosts, and without TLS or a token anyone who reaches it "
+          "can run and read episodes and load the server; add --tls-cert/--tls-key with "
+          "--auth-token-file (docs/security.md), listen on 127.0.0.1, or pass "
+          "--insecure-public to accept that exposure");
+    }
     return grpc::InsecureServerCredentials();
   }
   if (credentials == nullptr) {
@@ -97,6 +105,19 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
         std::make_shared<BearerTokenProcessor>(*token, options.open_methods));
   }
   return credentials;
+}
+
+std::string ExposureWarning(const ServerSecurityOptions& options, const std::string& address) {
+  const bool token = !options.auth_token.empty() || !options.auth_token_file.empty();
+  if (IsLoopbackAddress(address) || token || !options.tls_client_ca_file.empty()) return "";
+  if (!options.tls()) {
+    return "INSECURE: " + address +
+           " is plaintext without a token (--insecure-public): anyone who can reach it can run "
+           "and read episodes, and watch or tamper with the traffic";
+  }
+  return "EXPOSED: " + address +
+         " has TLS but neither a token nor client certificates: anyone who can reach it can "
+         "call every method";
 }
 
 std::string DescribeServerSecurity(const ServerSecurityOptions& options) {

@@ -66,6 +66,9 @@ python_venv() {
     "./client/python[test,plots,docs]"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-deps \
     --target "$venv/grpcio-pypi" "grpcio>=1.70"
+  # A raw HTTP/2 client for the hostile-client tests (tests/hostile: a client
+  # that never opens its flow-control window, stream floods).
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "h2>=4,<5"
   echo "$want" >"$stamp"
   echo "install_deps: $venv ready in $((SECONDS - start)) s ($("$venv/bin/python" -c \
     'import grpc, google.protobuf as p, gymnasium as g; print(f"grpcio {grpc.__version__}, protobuf {p.__version__}, gymnasium {g.__version__}")'))"

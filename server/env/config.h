@@ -6,6 +6,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "rpc/server_limits.h"
 #include "rpc/server_security.h"
 
 namespace aeropilot::env {
@@ -27,10 +28,10 @@ struct EnvServerConfig {
   uint32_t inline_batch = 32;
   // Interval of the idle-lease reaper; 0: min(idle_expiry_s / 4, 1 s).
   double reaper_interval_s = 0.0;
-  // Keepalive pings on idle connections so vanished clients are detected and
-  // their streams (and episodes) freed.
-  int keepalive_time_ms = 30000;
-  int keepalive_timeout_ms = 10000;
+  // Connections, calls, unsent response bytes, idle / age / keepalive
+  // (rpc/server_limits.h); keepalive finds vanished clients so their streams
+  // (and episodes) are freed.
+  rpc::ServerLimits transport;
   // TLS / mTLS / bearer token (docs/security.md); default plaintext, no token.
   rpc::ServerSecurityOptions security;
 };

@@ -109,7 +109,7 @@ bool PlainlyValidAction(sim::ActionMode mode, std::span<const double> action) {
 }
 
 // The sim's spec plus this server's limits and version.
-v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
+v1::GetSpecResponse BuildSpec(const EnvLimits& limits, const rpc::ServerLimits& transport) {
   v1::GetSpecResponse spec;
   protocol::FillSimSpec(&spec);
   auto* l = spec.mutable_limits();
@@ -118,6 +118,16 @@ v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
   l->set_max_batch(limits.max_batch);
   l->set_idle_expiry_s(limits.idle_expiry_s);
   l->set_max_message_bytes(limits.max_message_bytes);
+  l->set_max_connections(transport.max_connections);
+  l->set_max_streams_per_connection(transport.max_streams_per_connection);
+  l->set_max_calls(transport.max_calls);
+  l->set_max_health_watches(transport.max_health_watches);
+  l->set_max_unsent_bytes_per_connection(transport.max_unsent_bytes_per_connection);
+  l->set_max_unsent_bytes(transport.max_unsent_bytes);
+  l->set_max_connection_idle_s(transport.max_connection_idle_s);
+  l->set_max_connection_age_s(transport.max_connection_age_s);
+  l->set_keepalive_time_s(transport.keepalive_time_s);
+  l->set_keepalive_timeout_s(transport.keepalive_timeout_s);
   spec.set_server_version(AEROPILOT_VERSION);
   return spec;
 }
@@ -159,7 +169,7 @@ std::string HostName() {
 
 EnvCore::EnvCore(const EnvServerConfig& config)
     : config_(config),
-      spec_(BuildSpec(config.limits)),
+      spec_(BuildSpec(config.limits, config.transport)),
       registry_(config.limits.max_episodes),
       pool_(WorkersFor(config)),
       seed_counter_(0),

@@ -60,7 +60,7 @@ absl::Status ValidateConfig(const EnvServerConfig& c) {
   if (l.max_message_bytes < (64u << 10) || l.max_message_bytes > (1u << 31) - 1) {
     return bad("max-message-bytes: must be in [65536, 2147483647]");
   }
-  return absl::OkStatus();
+  return rpc::ValidateServerLimits(c.transport, l.max_message_bytes);
 }
 
 EnvServer::EnvServer(const EnvServerConfig& config) : config_(config) {}
@@ -86,10 +86,11 @@ absl::Status EnvServer::Start() {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config_.address, *credentials, &port_);
-  // No SO_REUSEPORT (gRPC sets it by default on Linux): a second server on a
-  // port already taken fails to start instead of silently sharing the port.
-  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+  absl::StatusOr<std::unique_ptr<rpc::Listener>> listener =
+      rpc::Listener::Bind(config_.address, config_.transport, *credentials, builder);
+  if (!listener.ok()) return listener.status();
+  listener_ = *std::move(listener);
+  port_ = listener_->port();
   builder.RegisterService(service_.get());
   for (const ServiceFactory& make : service_factories_) {
     added_services_.push_back(make(core_.get()));
@@ -98,19 +99,18 @@ absl::Status EnvServer::Start() {
   const int max_bytes = static_cast<int>(config_.limits.max_message_bytes);
   builder.SetMaxReceiveMessageSize(max_bytes);
   builder.SetMaxSendMessageSize(max_bytes);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, config_.keepalive_time_ms);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, config_.keepalive_timeout_ms);
-  // Clients may ping (their own keepalive) every 10 s without being cut off.
-  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  rpc::ApplyServerLimits(config_.transport, builder);
+  admission_ = std::make_unique<rpc::CallAdmission>(config_.transport);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(admission_->MakeInterceptorFactory());
   interceptors.push_back(rpc::MakeParseStatusInterceptorFactory());
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   server_ = builder.BuildAndStart();
-  if (!server_ || port_ == 0) {
-    server_.reset();
-    return absl::UnavailableError("cannot listen on " + config_.address +
-                                  " (port already in use, or not an address of this host)");
+  if (!server_) {
+    listener_.reset();
+    return absl::UnavailableError("cannot start the gRPC server on " + config_.address);
   }
+  listener_->Start();
   bound_address_ = host + ":" + std::to_string(port_);
   SetServing(true);
   return absl::OkStatus();
@@ -128,6 +128,7 @@ void EnvServer::Shutdown(std::chrono::milliseconds grace) {
   if (!server_ || shut_down_) return;
   shut_down_ = true;
   SetServing(false);
+  listener_->Stop();
   server_->Shutdown(std::chrono::system_clock::now() + grace);
 }
 

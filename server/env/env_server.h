@@ -16,6 +16,8 @@
 #include "absl/status/statusor.h"
 #include "server/env/config.h"
 #include "server/env/env_core.h"
+#include "rpc/call_admission.h"
+#include "rpc/listener.h"
 #include "server/env/env_service.h"
 
 namespace aeropilot::env {
@@ -75,6 +77,8 @@ class EnvServer {
   std::unique_ptr<EnvServiceImpl> service_;
   std::vector<ServiceFactory> service_factories_;
   std::vector<std::unique_ptr<grpc::Service>> added_services_;
+  std::unique_ptr<rpc::CallAdmission> admission_;
+  std::unique_ptr<rpc::Listener> listener_;
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   std::string bound_address_;

@@ -19,6 +19,7 @@
 #include <spdlog/spdlog.h>
 
 #include "rpc/security_flags.h"
+#include "rpc/server_limits.h"
 #include "rpc/shutdown_flags.h"
 #include "server/env/env_server.h"
 #ifdef AEROPILOT_WITH_DM_ENV_RPC
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
   app.add_option("--server-id", config.server_id, "Identity reported by Stats (default: host name)");
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &config.security);
+  aeropilot::rpc::AddServerLimitFlags(app, &config.transport);
   CLI11_PARSE(app, argc, argv);
 
   auto logger = spdlog::stderr_color_mt("env");
@@ -96,6 +98,11 @@ int main(int argc, char** argv) {
                config.limits.max_episodes_per_session, config.limits.max_batch,
                config.limits.idle_expiry_s, server.core().workers());
   spdlog::info("access: {}", aeropilot::rpc::DescribeServerSecurity(config.security));
+  spdlog::info("transport: {}", aeropilot::rpc::DescribeServerLimits(config.transport));
+  if (const std::string warning = aeropilot::rpc::ExposureWarning(config.security, config.address);
+      !warning.empty()) {
+    spdlog::warn("{}", warning);
+  }
   std::cout << "listening on " << server.address() << std::endl;
 
   int sig = 0;

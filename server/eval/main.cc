@@ -13,8 +13,11 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include "rpc/call_admission.h"
+#include "rpc/listener.h"
 #include "rpc/parse_status_interceptor.h"
 #include "rpc/security_flags.h"
+#include "rpc/server_limits.h"
 #include "rpc/shutdown_flags.h"
 #include "rpc/server_security.h"
 #include "server/eval/eval_service.h"
@@ -37,6 +40,13 @@ int main(int argc, char** argv) {
   int max_message_mb = 256;
   aeropilot::rpc::ShutdownOptions shutdown;
   aeropilot::rpc::ServerSecurityOptions security;
+  // Evaluations are long sync-API calls, each with its own worker threads;
+  // responses up to --max-message-mb must fit the unsent-bytes budget.
+  aeropilot::rpc::ServerLimits transport;
+  transport.max_calls = 256;
+  transport.max_health_watches = 64;
+  transport.max_unsent_bytes_per_connection = 256ull << 20;
+  transport.max_unsent_bytes = 768ull << 20;
   app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
   app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
       ->capture_default_str();
@@ -57,7 +67,14 @@ int main(int argc, char** argv) {
                "let Policy.checkpoint_path read files on this server");
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &security);
+  aeropilot::rpc::AddServerLimitFlags(app, &transport);
   CLI11_PARSE(app, argc, argv);
+  if (auto valid = aeropilot::rpc::ValidateServerLimits(
+          transport, static_cast<uint64_t>(max_message_mb) << 20);
+      !valid.ok()) {
+    spdlog::error("{}", std::string(valid.message()));
+    return 2;
+  }
 
   // Installed layouts (the container) ship the table beside the binary:
   // <prefix>/bin/aeropilot-eval-server and <prefix>/share/aeropilot/.
@@ -81,27 +98,35 @@ int main(int argc, char** argv) {
   aeropilot::eval::EvalServiceImpl service(opt);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort(address, *creds, &port);
-  // No SO_REUSEPORT (gRPC's default on Linux): a port already taken is an
-  // error at start, not a port silently shared with another server.
-  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+  auto listener = aeropilot::rpc::Listener::Bind(address, transport, *creds, builder);
+  if (!listener.ok()) {
+    spdlog::error("--address: {}", std::string(listener.status().message()));
+    return 1;
+  }
+  const int port = (*listener)->port();
   builder.SetMaxSendMessageSize(max_message_mb * 1024 * 1024);
   builder.RegisterService(&service);
+  aeropilot::rpc::ApplyServerLimits(transport, builder);
+  aeropilot::rpc::CallAdmission admission(transport);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(admission.MakeInterceptorFactory());
   interceptors.push_back(aeropilot::rpc::MakeParseStatusInterceptorFactory());
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (!server || port == 0) {
-    spdlog::error("--address: cannot listen on {} (port already in use, or not an address of "
-                  "this host)",
-                  address);
+  if (!server) {
+    spdlog::error("--address: cannot start the gRPC server on {}", address);
     return 1;
   }
+  (*listener)->Start();
   // "listening on HOST:PORT" with the bound port (scripts and tests parse it).
   const std::string host = address.substr(0, address.rfind(':'));
   spdlog::info("aeropilot-eval-server listening on {}:{}, {}, baseline {}", host, port,
                aeropilot::rpc::DescribeServerSecurity(security), baseline_table);
+  spdlog::info("transport: {}", aeropilot::rpc::DescribeServerLimits(transport));
+  if (const std::string warning = aeropilot::rpc::ExposureWarning(security, address);
+      !warning.empty()) {
+    spdlog::warn("{}", warning);
+  }
 
   std::thread waiter([&] {
     int sig = 0;
@@ -111,6 +136,7 @@ int main(int argc, char** argv) {
       health->SetServingStatus(false);  // every service, "" included
     }
     std::this_thread::sleep_for(shutdown.drain());
+    (*listener)->Stop();
     server->Shutdown(std::chrono::system_clock::now() + shutdown.grace());
   });
   server->Wait();

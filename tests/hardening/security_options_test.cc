@@ -157,10 +157,33 @@ TEST(ServerSecurity, TokenWithoutTlsOffLoopbackIsRefused) {
   EXPECT_NE(*local, nullptr);
 }
 
-TEST(ServerSecurity, PlaintextWithoutTokenIsInsecureCredentials) {
-  const auto credentials = MakeServerCredentials({}, "0.0.0.0:50051");
+TEST(ServerSecurity, PlaintextWithoutTokenBeyondLoopbackNeedsInsecurePublic) {
+  for (const char* address : {"0.0.0.0:50051", "[::]:50051", "10.1.2.3:7"}) {
+    EXPECT_TRUE(FailsWith(MakeServerCredentials({}, address).status(),
+                          absl::StatusCode::kInvalidArgument,
+                          std::string("--address: '") + address +
+                              "' is reachable from other hosts, and without TLS or a token"))
+        << address;
+  }
+  ServerSecurityOptions open;
+  open.insecure_public = true;
+  const auto credentials = MakeServerCredentials(open, "0.0.0.0:50051");
   ASSERT_TRUE(credentials.ok()) << credentials.status();
   EXPECT_NE(*credentials, nullptr);
+  EXPECT_EQ(ExposureWarning(open, "0.0.0.0:50051").rfind("INSECURE: 0.0.0.0:50051 is plaintext", 0),
+            0u);
+  const auto local = MakeServerCredentials({}, "127.0.0.1:0");
+  ASSERT_TRUE(local.ok()) << local.status();
+  EXPECT_EQ(ExposureWarning({}, "127.0.0.1:0"), "");
+}
+
+TEST(ServerSecurity, TlsWithoutTokenBeyondLoopbackIsWarnedAbout) {
+  ServerSecurityOptions tls;
+  tls.tls_cert_file = "c";
+  tls.tls_key_file = "k";
+  EXPECT_EQ(ExposureWarning(tls, "[::]:1").rfind("EXPOSED: [::]:1 has TLS but neither", 0), 0u);
+  tls.auth_token = "abcdefghijklmnopqrstu";
+  EXPECT_EQ(ExposureWarning(tls, "[::]:1"), "");
 }
 
 TEST(ServerSecurity, DescriptionNeverContainsTheSecret) {

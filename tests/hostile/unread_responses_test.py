@@ -1,0 +1,114 @@
+"""Issue 13, class 3: a client that never opens its HTTP/2 flow-control window.
+
+Its responses cannot leave the server, which used to keep every one of them:
+380 Resets of 4096 episodes (about 7.7 MB sent) OOM-killed a 1 GiB env server
+in 4 s. Now the response bytes waiting for a connection are bounded
+(--max-unsent-bytes-per-connection, and --max-unsent-bytes for all together):
+a response past the bound is not kept and its call ends RESOURCE_EXHAUSTED,
+while other clients are served as before.
+"""
+import grpc
+import pytest
+
+from aeropilot.v1 import env_pb2, env_pb2_grpc
+from conftest import ENV_SERVER, LimitedServer, wait_for
+from raw_grpc import RawConnection
+
+PER_CONNECTION = 8 << 20
+TOTAL = 24 << 20
+EPISODES = 4096
+ATTACK_CALLS = 380   # the issue's figure, over 4 connections of 95 streams
+STREAMS = 95
+# What the server may hold beyond its idle size while attacked (it was
+# OOM-killed at 1 GiB before): the unsent budget counts serialized bytes;
+# each held call also keeps its response message (about 4x that) and glibc
+# keeps freed heap below its trim threshold (128 MiB, server/env).
+MEMORY_BOUND = 512 << 20
+# A second wave as big as the first may add at most this.
+PLATEAU = 48 << 20
+
+
+def reset_request(ids):
+    return env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item(episode_id=i) for i in ids])
+
+
+@pytest.fixture()
+def server():
+    s = LimitedServer(ENV_SERVER, [
+        "--max-message-bytes", str(4 << 20),
+        "--max-unsent-bytes-per-connection", str(PER_CONNECTION),
+        "--max-unsent-bytes", str(TOTAL),
+        "--threads", "1"])
+    yield s
+    s.stop()
+
+
+def test_unread_responses_are_bounded_and_refused(server):
+    channel = grpc.insecure_channel(server.target)
+    stub = env_pb2_grpc.EnvServiceStub(channel)
+    # Episodes the attacker re-initialises: each Reset answers 4096 results.
+    created = stub.Reset(env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item()] * EPISODES))
+    ids = [r.episode_id for r in created.episodes]
+    response_bytes = created.ByteSize()
+    assert response_bytes > 200_000, response_bytes  # the attack needs big responses
+    request = reset_request(ids).SerializeToString()
+    idle_rss = server.rss_bytes()
+
+    attackers, refused = [], {}
+
+    def attack(connections):
+        for _ in range(connections):
+            c = RawConnection(server.target, window=0)
+            c.pump(0.2)
+            for _ in range(STREAMS):
+                c.start_call("/aeropilot.v1.EnvService/Reset", request)
+            attackers.append(c)
+
+    def answered(expected_held):
+        def check():
+            for i, c in enumerate(attackers):
+                c.pump(0.05)
+                refused[i] = c.refused()
+            return sum(len(r) for r in refused.values()) >= len(attackers) * STREAMS - expected_held
+        return check
+
+    # The issue's 380 calls, then as many again: memory stays where the
+    # first wave left it (the budget is full; the rest is refused).
+    held = TOTAL // response_bytes + 1
+    attack(ATTACK_CALLS // STREAMS)
+    assert wait_for(answered(held), timeout=20), (
+        f"refused {sum(len(r) for r in refused.values())} of {len(attackers) * STREAMS}; "
+        f"{server.describe()}")
+    first_wave_rss = server.rss_bytes()
+    attack(ATTACK_CALLS // STREAMS)
+    assert wait_for(answered(held), timeout=20), server.describe()
+    assert server.rss_bytes() - first_wave_rss < PLATEAU, (
+        f"memory grew from {first_wave_rss >> 20} MiB: {server.describe()}")
+
+    # Each connection keeps at most its budget; the rest is refused, naming
+    # the bound that was reached.
+    for c in attackers:
+        kept = len(c.conn.streams) - len(c.refused())
+        assert kept * response_bytes <= PER_CONNECTION, kept
+    messages = [m for r in refused.values() for m in r.values()]
+    assert any("--max-unsent-bytes-per-connection" in m for m in messages), messages[:3]
+    assert any("(--max-unsent-bytes " in m for m in messages), messages[-3:]
+
+    # The server is alive, bounded, and serves another client meanwhile.
+    assert server.alive(), server.describe()
+    assert server.rss_bytes() - idle_rss < MEMORY_BOUND, server.describe()
+    spec = stub.GetSpec(env_pb2.GetSpecRequest(), timeout=5)
+    assert spec.limits.max_unsent_bytes_per_connection == PER_CONNECTION
+    assert spec.limits.max_unsent_bytes == TOTAL
+    step = stub.Reset(env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item()]), timeout=5)
+    assert len(step.episodes) == 1
+
+    # Once the attackers go, their budget is free again: a full-size
+    # response goes out to a well-behaved client.
+    for c in attackers:
+        c.close()
+    assert wait_for(lambda: len(stub.Reset(reset_request(ids), timeout=10).episodes) == EPISODES,
+                    timeout=10)
+    assert server.alive() and not server.oom_killed(), server.describe()
+    channel.close()
+
