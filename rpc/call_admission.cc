@@ -20,9 +20,16 @@ class CallAdmission::State {
  public:
   explicit State(const ServerLimits& limits) : limits_(limits) {}
 
-  // Counts a new call; "" if admitted, else the refusal's message.
-  std::string Admit(bool watch) {
+  // Counts a new call on connection `peer`; "" if admitted, else the
+  // refusal's message.
+  std::string Admit(bool watch, const std::string& peer) {
     absl::MutexLock lock(&mu_);
+    if (auto it = unsent_.find(peer); it != unsent_.end() && it->second.blocked) {
+      ++counts_.refused_calls;
+      return "this connection has " + std::to_string(it->second.bytes) +
+             " bytes of responses it has not read and was refused one "
+             "(--max-unsent-bytes-per-connection / --max-unsent-bytes): read them first";
+    }
     if (counts_.live_calls >= limits_.max_calls) {
       ++counts_.refused_calls;
       return "server busy: " + std::to_string(limits_.max_calls) +
@@ -48,7 +55,8 @@ class CallAdmission::State {
   // fit both bounds, else the refusal's message.
   std::string Reserve(const std::string& peer, uint64_t bytes) {
     absl::MutexLock lock(&mu_);
-    uint64_t& on_connection = unsent_by_peer_[peer];
+    Unsent& entry = unsent_[peer];
+    uint64_t& on_connection = entry.bytes;
     std::string refusal;
     if (on_connection + bytes > limits_.max_unsent_bytes_per_connection) {
       refusal = "response of " + std::to_string(bytes) + " bytes not sent: this connection has " +
@@ -62,7 +70,13 @@ class CallAdmission::State {
                 std::to_string(limits_.max_unsent_bytes) + ")";
     }
     if (!refusal.empty()) {
-      if (on_connection == 0) unsent_by_peer_.erase(peer);
+      // Until it reads what it has, the connection's new calls are refused
+      // before their handlers run (no work for a client that does not read).
+      if (on_connection == 0) {
+        unsent_.erase(peer);
+      } else {
+        entry.blocked = true;
+      }
       ++counts_.refused_responses;
       return refusal;
     }
@@ -73,8 +87,8 @@ class CallAdmission::State {
 
   void Unreserve(const std::string& peer, uint64_t bytes) {
     absl::MutexLock lock(&mu_);
-    auto it = unsent_by_peer_.find(peer);
-    if (it != unsent_by_peer_.end() && (it->second -= bytes) == 0) unsent_by_peer_.erase(it);
+    auto it = unsent_.find(peer);
+    if (it != unsent_.end() && (it->second.bytes -= bytes) == 0) unsent_.erase(it);
     counts_.unsent_bytes -= bytes;
   }
 
@@ -87,7 +101,11 @@ class CallAdmission::State {
   const ServerLimits limits_;
   mutable absl::Mutex mu_;
   Counts counts_ ABSL_GUARDED_BY(mu_);
-  std::unordered_map<std::string, uint64_t> unsent_by_peer_ ABSL_GUARDED_BY(mu_);
+  struct Unsent {
+    uint64_t bytes = 0;
+    bool blocked = false;  // a response was refused and bytes are still unread
+  };
+  std::unordered_map<std::string, Unsent> unsent_ ABSL_GUARDED_BY(mu_);
 };
 
 namespace {
@@ -102,7 +120,8 @@ class AdmissionInterceptor final : public grpc::experimental::Interceptor {
         watch_(info->method() != nullptr && std::strcmp(info->method(), kHealthWatch) == 0),
         counts_bytes_(info->type() == ServerRpcInfo::Type::UNARY ||
                       info->type() == ServerRpcInfo::Type::SERVER_STREAMING) {
-    refusal_ = state_->Admit(watch_);
+    peer_ = info->server_context()->peer();
+    refusal_ = state_->Admit(watch_, peer_);
     admitted_ = refusal_.empty();
   }
 
@@ -131,7 +150,6 @@ class AdmissionInterceptor final : public grpc::experimental::Interceptor {
     grpc::ByteBuffer* message = methods->GetSerializedSendMessage();
     if (message == nullptr) return;
     const uint64_t bytes = message->Length();
-    if (peer_.empty()) peer_ = info_->server_context()->peer();
     refusal_ = state_->Reserve(peer_, bytes);
     if (refusal_.empty()) {
       reserved_ += bytes;

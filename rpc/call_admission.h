@@ -11,7 +11,9 @@
 //   its window would make the server hold every response it asks for. Bytes
 //   of responses not yet written are counted per connection (the peer
 //   address) and per server; a response that would pass either bound is
-//   not sent and its call ends RESOURCE_EXHAUSTED. A bidirectional stream
+//   not sent and its call ends RESOURCE_EXHAUSTED; until that connection
+//   has read what it holds, its new calls are refused before their handlers
+//   run (a client that does not read gets no more work done). A bidirectional stream
 //   (Session) has at most one write in flight, so only unary and
 //   server-streaming responses are counted (a Session stream's messages pay
 //   nothing but the call count).
@@ -33,8 +35,8 @@ class CallAdmission {
   CallAdmission(const CallAdmission&) = delete;
   CallAdmission& operator=(const CallAdmission&) = delete;
 
-  // For ServerBuilder::experimental().SetInterceptorCreators; the factory
-  // refers to this object, which must outlive the server.
+  // For ServerBuilder::experimental().SetInterceptorCreators (the factory
+  // shares this object's counters and may outlive it).
   std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> MakeInterceptorFactory();
 
   struct Counts {

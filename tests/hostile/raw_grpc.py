@@ -6,6 +6,7 @@ send the HTTP/2 preface and nothing else.
 It reads what the server sends (so it sees refusals and GOAWAY) but never
 sends a WINDOW_UPDATE, so no response DATA reaches it.
 """
+import selectors
 import socket
 import struct
 import time
@@ -86,6 +87,18 @@ class RawConnection:
             self._handle(self.conn.receive_data(data))
             self.flush()
 
+    def read_ready(self):
+        """Handles what one recv returns (the socket is readable)."""
+        try:
+            data = self.sock.recv(1 << 20)
+        except OSError:
+            data = b""
+        if not data:
+            self.closed = True
+            return
+        self._handle(self.conn.receive_data(data))
+        self.flush()
+
     def _handle(self, events):
         for event in events:
             if isinstance(event, (h2.events.ResponseReceived, h2.events.TrailersReceived)):
@@ -111,6 +124,26 @@ class RawConnection:
             self.sock.close()
         except OSError:
             pass
+
+
+def pump_all(connections, seconds=0.05):
+    """Reads whatever arrives on any of `connections` within `seconds`."""
+    selector = selectors.DefaultSelector()
+    for c in connections:
+        if not c.closed:
+            selector.register(c.sock, selectors.EVENT_READ, c)
+    deadline = time.monotonic() + seconds
+    try:
+        while selector.get_map():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return
+            for key, _ in selector.select(left):
+                key.data.read_ready()
+                if key.data.closed:
+                    selector.unregister(key.fileobj)
+    finally:
+        selector.close()
 
 
 def preface_only(target):

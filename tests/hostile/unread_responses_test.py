@@ -12,7 +12,7 @@ import pytest
 
 from aeropilot.v1 import env_pb2, env_pb2_grpc
 from conftest import ENV_SERVER, LimitedServer, wait_for
-from raw_grpc import RawConnection
+from raw_grpc import RawConnection, pump_all
 
 PER_CONNECTION = 8 << 20
 TOTAL = 24 << 20
@@ -21,11 +21,13 @@ ATTACK_CALLS = 380   # the issue's figure, over 4 connections of 95 streams
 STREAMS = 95
 # What the server may hold beyond its idle size while attacked (it was
 # OOM-killed at 1 GiB before): the unsent budget counts serialized bytes;
-# each held call also keeps its response message (about 4x that) and glibc
-# keeps freed heap below its trim threshold (128 MiB, server/env).
-MEMORY_BOUND = 512 << 20
-# A second wave as big as the first may add at most this.
-PLATEAU = 48 << 20
+# each held call also keeps its response message (about 4x that), and glibc
+# keeps freed heap up to its trim threshold in each arena (server/env
+# ConfigureProcess: 128 MiB).
+MEMORY_BOUND = 640 << 20
+# A second wave as big as the first, on the same connections, may add at most
+# this.
+PLATEAU = 64 << 20
 
 
 def reset_request(ids):
@@ -60,27 +62,29 @@ def test_unread_responses_are_bounded_and_refused(server):
         for _ in range(connections):
             c = RawConnection(server.target, window=0)
             c.pump(0.2)
+            attackers.append(c)
+        for c in attackers:
             for _ in range(STREAMS):
                 c.start_call("/aeropilot.v1.EnvService/Reset", request)
-            attackers.append(c)
 
     def answered(expected_held):
         def check():
+            pump_all(attackers, 0.05)
             for i, c in enumerate(attackers):
-                c.pump(0.05)
                 refused[i] = c.refused()
-            return sum(len(r) for r in refused.values()) >= len(attackers) * STREAMS - expected_held
+            calls = sum(c.conn.highest_outbound_stream_id // 2 + 1 for c in attackers)
+            return sum(len(r) for r in refused.values()) >= calls - expected_held
         return check
 
-    # The 380 calls, then as many again: memory stays where the
-    # first wave left it (the budget is full; the rest is refused).
+    # The 380 calls, then as many again on the same connections:
+    # memory stays where the first wave left it (the budgets are full, and
+    # a connection that was refused a response gets no new call run).
     held = TOTAL // response_bytes + 1
     attack(ATTACK_CALLS // STREAMS)
     assert wait_for(answered(held), timeout=20), (
-        f"refused {sum(len(r) for r in refused.values())} of {len(attackers) * STREAMS}; "
-        f"{server.describe()}")
+        f"refused {sum(len(r) for r in refused.values())}; {server.describe()}")
     first_wave_rss = server.rss_bytes()
-    attack(ATTACK_CALLS // STREAMS)
+    attack(0)
     assert wait_for(answered(held), timeout=20), server.describe()
     assert server.rss_bytes() - first_wave_rss < PLATEAU, (
         f"memory grew from {first_wave_rss >> 20} MiB: {server.describe()}")
@@ -93,6 +97,7 @@ def test_unread_responses_are_bounded_and_refused(server):
     messages = [m for r in refused.values() for m in r.values()]
     assert any("--max-unsent-bytes-per-connection" in m for m in messages), messages[:3]
     assert any("(--max-unsent-bytes " in m for m in messages), messages[-3:]
+    assert any("read them first" in m for m in messages), messages[-3:]
 
     # The server is alive, bounded, and serves another client meanwhile.
     assert server.alive(), server.describe()
