@@ -211,11 +211,15 @@ void Listener::AcceptFrom(int socket) {
       if (error == EMFILE || error == ENFILE || error == ENOBUFS || error == ENOMEM) {
         // Free one descriptor to take the waiting connection off the queue
         // and close it, so the client learns at once and the queue drains.
+        // Every connection waiting now is taken the same way.
         if (reserve_fd_ >= 0) close(reserve_fd_);
-        const int refused = accept4(socket, nullptr, nullptr, SOCK_CLOEXEC);
-        if (refused >= 0) close(refused);
+        uint64_t refused = 0;
+        for (int c; (c = accept4(socket, nullptr, nullptr, SOCK_CLOEXEC)) >= 0; ++refused) {
+          close(c);
+        }
         reserve_fd_ = open("/dev/null", O_RDONLY | O_CLOEXEC);
-        if (refused_emfile_++ % 1000 == 0) {
+        const uint64_t before = refused_emfile_.fetch_add(std::max<uint64_t>(refused, 1));
+        if (before / 1000 != (before + std::max<uint64_t>(refused, 1)) / 1000 || before == 0) {
           spdlog::error("accept: {} ({} connections refused so far); the listener goes on",
                         std::strerror(error), refused_emfile_.load());
         }
