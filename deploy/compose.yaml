@@ -10,6 +10,13 @@
 # dns resolver + round_robin policy spreads the trainer's Session streams
 # over them. Servers bind 0.0.0.0 inside their containers; nothing is
 # published on the host except the eval server, on loopback only.
+#
+# PLAINTEXT, NO TOKEN (--insecure-public), on purpose: this file is for one
+# host's private compose network, which only these containers join, and a
+# token without TLS would cross it in clear. Anything that joins the network
+# (or reaches the eval port on the host's loopback) can run episodes. For
+# anything wider, give the servers TLS and --auth-token-file and the trainer
+# --tls-ca and --auth-token-file (docs/deploy.md, "TLS and a token").
 version: "3.8"
 
 x-image: &image
@@ -22,7 +29,8 @@ services:
       context: ..
       dockerfile: deploy/Dockerfile
     command: ["aeropilot-env-server", "--address", "0.0.0.0:50051",
-              "--threads", "${ENV_SERVER_THREADS:-1}", "--drain-s", "1"]
+              "--threads", "${ENV_SERVER_THREADS:-1}", "--drain-s", "1",
+              "--insecure-public"]
     stop_grace_period: 15s
     deploy:
       replicas: 3
@@ -36,7 +44,8 @@ services:
     <<: *image
     command: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
               "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
-              "--allow-checkpoint-paths", "--drain-s", "1"]
+              "--allow-checkpoint-paths", "--drain-s", "1",
+              "--insecure-public"]
     stop_grace_period: 15s
     # Can read trainer checkpoints by path (Policy.checkpoint_path) from the
     # runs volume, read-only; clients may also send the bytes.

@@ -261,6 +261,10 @@ def check(directory, load_report=LOAD_REPORT):
             if argv and argv[0] in SERVER_PROGRAMS:
                 if "--address" not in argv or not argv[argv.index("--address") + 1].startswith("0.0.0.0:"):
                     problems.append(f"{name}: {cname} must bind 0.0.0.0 explicitly (--address 0.0.0.0:PORT)")
+                if ("--tls-cert" not in argv and "--auth-token-file" not in argv
+                        and "--insecure-public" not in argv):
+                    problems.append(f"{name}: {cname} serves plaintext without a token beyond loopback: "
+                                    "it refuses to start without --insecure-public (or give it TLS and a token)")
                 problems += shutdown_budget_problems(f"{name}: {cname}", argv, spec)
                 problems += probe_problems(f"{name}: {cname}", container, argv)
             if argv and argv[0] == "aeropilot-env-server":

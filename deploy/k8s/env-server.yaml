@@ -49,9 +49,21 @@ spec:
           imagePullPolicy: IfNotPresent
           # --max-episodes and --max-message-bytes are the servers' defaults,
           # stated because the memory below is sized from them.
+          # PLAINTEXT, NO TOKEN (--insecure-public), on purpose and only on the
+          # pod network: Kubernetes' own gRPC probes below cannot speak TLS,
+          # and a token without TLS would cross the network in clear. Anyone
+          # who can reach a pod can run episodes and load it. To close that:
+          # TLS from a Secret plus --auth-token-file, and exec probes with
+          # aeropilot-health-probe --tls-ca (docs/deploy.md, "TLS and a
+          # token"); or at least a NetworkPolicy admitting only the trainer.
+          # Transport bounds sized to the 256Mi limit below (docs/limits.md,
+          # Transport): unread responses at most one message, 1024 calls.
           args: ["aeropilot-env-server", "--address", "0.0.0.0:50051",
                  "--threads", "1", "--drain-s", "5", "--shutdown-grace-s", "10",
-                 "--max-episodes", "16384", "--max-message-bytes", "67108864"]
+                 "--max-episodes", "16384", "--max-message-bytes", "67108864",
+                 "--insecure-public",
+                 "--max-calls", "1024", "--max-unsent-bytes-per-connection", "67108864",
+                 "--max-unsent-bytes", "67108864"]
           # Stats.server_id defaults to the host name, which is the pod name.
           ports:
             - name: grpc

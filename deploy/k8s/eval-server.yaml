@@ -38,9 +38,13 @@ spec:
         - name: eval-server
           image: aeropilot:latest
           imagePullPolicy: IfNotPresent
+          # PLAINTEXT, NO TOKEN (--insecure-public), on purpose and only on the
+          # pod network: Kubernetes' gRPC probes cannot speak TLS. See
+          # env-server.yaml and docs/deploy.md ("TLS and a token") to close it.
           args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
                  "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
-                 "--allow-checkpoint-paths", "--drain-s", "5", "--shutdown-grace-s", "10"]
+                 "--allow-checkpoint-paths", "--drain-s", "5", "--shutdown-grace-s", "10",
+                 "--insecure-public"]
           ports:
             - name: grpc
               containerPort: 50051

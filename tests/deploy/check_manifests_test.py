@@ -73,6 +73,11 @@ def test_a_server_bound_to_loopback_is_found(k8s):
     assert any("must bind 0.0.0.0" in p for p in check_manifests.check(k8s))
 
 
+def test_plaintext_without_insecure_public_is_found(k8s):
+    edit_pod(k8s, "eval-server.yaml", lambda spec: container_args(spec).remove("--insecure-public"))
+    assert any("refuses to start without --insecure-public" in p for p in check_manifests.check(k8s))
+
+
 def test_a_program_the_image_does_not_ship_is_found(k8s):
     edit_pod(k8s, "eval-server.yaml", lambda spec: container_args(spec).__setitem__(0, "aeropilot-nope"))
     assert any("runs aeropilot-nope, which the image does not ship" in p
