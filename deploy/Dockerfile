@@ -2,7 +2,8 @@
 #
 #   docker build -f deploy/Dockerfile -t aeropilot:latest .      (from the repo root)
 #
-# Default command: an env server on 0.0.0.0:50051. The same image runs the
+# Default command: an env server on 0.0.0.0:50051 (plaintext, no token:
+# --insecure-public). The same image runs the
 # eval server and the trainer (see deploy/compose.yaml, deploy/k8s/).
 # Data in /usr/local/share/aeropilot: configs/*.yaml (trainer) and
 # baseline_gains.csv (eval server: --baseline-table; the compiled-in default
@@ -70,4 +71,7 @@ EXPOSE 50051
 HEALTHCHECK --interval=5s --timeout=4s --start-period=10s --retries=3 \
   CMD ["aeropilot-health-probe", "--address", "127.0.0.1:50051", "--timeout-ms", "3000", "--quiet"]
 ENTRYPOINT ["/usr/bin/tini", "--"]
-CMD ["aeropilot-env-server", "--address", "0.0.0.0:50051"]
+# Plaintext without a token inside the container (--insecure-public: the
+# server refuses 0.0.0.0 otherwise); publish it to the host's loopback only
+# (-p 127.0.0.1:50051:50051), or run it with TLS and a token (docs/deploy.md).
+CMD ["aeropilot-env-server", "--address", "0.0.0.0:50051", "--insecure-public"]

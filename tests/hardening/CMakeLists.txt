@@ -4,6 +4,9 @@ aeropilot_test(access_control_test
 aeropilot_test(security_options_test
   SOURCES security_options_test.cc
   LIBS aeropilot_rpc)
+aeropilot_test(transport_limits_test
+  SOURCES transport_limits_test.cc
+  LIBS aeropilot_rpc)
 if(TARGET aeropilot_env)
   aeropilot_test(env_server_access_test
     SOURCES env_server_access_test.cc test_certificates.cc
