@@ -17,6 +17,8 @@
 //
 // A connection's end is seen by the socket's inode no longer being behind its
 // descriptor (gRPC closes it), checked when the count reaches the cap.
+// TCP addresses only: "unix:" paths are not listened on (the env server never
+// took them; the eval server did through gRPC's listener before this class).
 #pragma once
 
 #include <atomic>
