@@ -18,4 +18,4 @@ add_library(aeropilot_rpc
   listener.cc)
 target_include_directories(aeropilot_rpc PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(aeropilot_rpc PUBLIC gRPC::grpc++ CLI11::CLI11 absl::status absl::statusor
-  absl::str_format absl::synchronization PRIVATE spdlog::spdlog)
+  absl::str_format absl::synchronization protobuf::libprotobuf PRIVATE spdlog::spdlog)

@@ -8,6 +8,8 @@
 #include <grpcpp/server_context.h>
 #include <grpcpp/support/byte_buffer.h>
 
+#include <google/protobuf/message.h>
+
 #include "absl/synchronization/mutex.h"
 
 namespace aeropilot::rpc {
@@ -146,10 +148,18 @@ class AdmissionInterceptor final : public grpc::experimental::Interceptor {
   }
 
  private:
+  // What a response holds until it is written: its serialized bytes and the
+  // message it was built from (a 4096-episode Reset: 1 MB on the wire, about
+  // 4 MB in memory), which the call keeps until it ends.
   void Reserve(InterceptorBatchMethods* methods) {
+    uint64_t in_memory = 0;
+    if (const void* unserialized = methods->GetSendMessage(); unserialized != nullptr) {
+      // Generated services send their response type, a protobuf::Message.
+      in_memory = static_cast<const google::protobuf::Message*>(unserialized)->SpaceUsedLong();
+    }
     grpc::ByteBuffer* message = methods->GetSerializedSendMessage();
     if (message == nullptr) return;
-    const uint64_t bytes = message->Length();
+    const uint64_t bytes = message->Length() + in_memory;
     refusal_ = state_->Reserve(peer_, bytes);
     if (refusal_.empty()) {
       reserved_ += bytes;

@@ -8,9 +8,11 @@
 //   naming the flag; HTTP/2 alone bounds streams per connection only.
 // - unsent response bytes: a response handed to gRPC stays in memory until
 //   the client's flow-control window lets it out; a client that never opens
-//   its window would make the server hold every response it asks for. Bytes
-//   of responses not yet written are counted per connection (the peer
-//   address) and per server; a response that would pass either bound is
+//   its window would make the server hold every response it asks for. The
+//   responses not yet written are counted per connection (the peer address)
+//   and per server, each as its serialized bytes plus the in-memory size of
+//   the message it came from (SpaceUsedLong; the call keeps both until it
+//   ends); a response that would pass either bound is
 //   not sent and its call ends RESOURCE_EXHAUSTED; until that connection
 //   has read what it holds, its new calls are refused before their handlers
 //   run (a client that does not read gets no more work done). A bidirectional stream

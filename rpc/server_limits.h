@@ -13,8 +13,9 @@
 //                     grpc.health.v1.Health/Watch; RESOURCE_EXHAUSTED beyond
 //   streams           max_streams_per_connection (HTTP/2 SETTINGS): a client
 //                     opening more waits for one to end
-//   unsent bytes      CallAdmission: response bytes handed to gRPC but not yet
-//                     written to the client, per connection and per server;
+//   unsent bytes      CallAdmission: responses handed to gRPC but not yet
+//                     written to the client (serialized bytes plus the
+//                     message they came from), per connection and per server;
 //                     a response past either bound is not sent and its call
 //                     ends RESOURCE_EXHAUSTED
 //   idle / age        gRPC's max_connection_idle / max_connection_age (GOAWAY,
@@ -37,8 +38,10 @@ struct ServerLimits {
   uint32_t max_streams_per_connection = 128;  // HTTP/2 SETTINGS_MAX_CONCURRENT_STREAMS
   uint32_t max_calls = 2048;                  // live calls (streams) per server
   uint32_t max_health_watches = 128;          // of which grpc.health.v1.Health/Watch
+  // Unsent responses, counted as their serialized bytes plus the message
+  // they were built from (rpc/call_admission.h).
   uint64_t max_unsent_bytes_per_connection = 128ull << 20;
-  uint64_t max_unsent_bytes = 384ull << 20;   // all connections together
+  uint64_t max_unsent_bytes = 256ull << 20;   // all connections together
   double max_connection_idle_s = 300;         // no call for this long: closed (inf: never)
   double max_connection_age_s = 0;            // any connection this old: closed (0: never)
   double max_connection_age_grace_s = 30;     // calls' time to finish after the age GOAWAY

@@ -62,7 +62,18 @@ class RawConnection:
             headers.append(("authorization", f"Bearer {self.token}"))
         self.conn.send_headers(stream, headers)
         if request or end_stream:
-            self.conn.send_data(stream, grpc_frame(request), end_stream=end_stream)
+            data = grpc_frame(request)
+            step = self.conn.max_outbound_frame_size
+            for i in range(0, len(data), step):
+                chunk = data[i:i + step]
+                # The server's receive window: wait for it to open (this
+                # client reads and acknowledges everything but responses).
+                deadline = time.monotonic() + 10
+                while (self.conn.local_flow_control_window(stream) < len(chunk)
+                       and not self.closed and time.monotonic() < deadline):
+                    self.flush()
+                    self.pump(0.05)
+                self.conn.send_data(stream, chunk, end_stream=end_stream and i + step >= len(data))
         self.flush()
         return stream
 

@@ -114,3 +114,44 @@ def test_unread_responses_are_bounded_and_refused(server):
     assert server.alive() and not server.oom_killed(), server.describe()
     channel.close()
 
+
+
+# At the defaults (no transport flags) the same 380 calls OOM-killed the
+# 1 GiB server in about 3 s before (p1-base, measured here: peak 1024 MiB,
+# oom_kill 1); now a budget of 256 MiB (serialized bytes plus the messages
+# they came from) is held and the rest refused.
+DEFAULT_PEAK_BOUND = 768 << 20
+
+
+def test_the_issues_attack_at_the_default_limits():
+    server = LimitedServer(ENV_SERVER, ["--threads", "1"])
+    try:
+        channel = grpc.insecure_channel(server.target)
+        stub = env_pb2_grpc.EnvServiceStub(channel)
+        created = stub.Reset(env_pb2.ResetRequest(episodes=[env_pb2.ResetRequest.Item()] * EPISODES))
+        request = reset_request([r.episode_id for r in created.episodes]).SerializeToString()
+        attackers = []
+        for _ in range(ATTACK_CALLS // STREAMS):
+            c = RawConnection(server.target, window=0)
+            c.pump(0.2)
+            for _ in range(STREAMS):
+                c.start_call("/aeropilot.v1.EnvService/Reset", request)
+            attackers.append(c)
+
+        def refused():
+            pump_all(attackers, 0.1)
+            return sum(len(c.refused()) for c in attackers)
+        # 256 MiB at about 2.7 MB a response (0.98 MB serialized + 1.7 MB
+        # SpaceUsedLong): about 95 of the 380 are kept.
+        assert wait_for(lambda: refused() >= ATTACK_CALLS - 120, timeout=30), (
+            f"{refused()} refused; {server.describe()}")
+        assert server.alive() and not server.oom_killed(), server.describe()
+        peak = server.cgroup.peak_bytes() if server.cgroup.usable else None
+        assert (peak if peak is not None else server.rss_bytes()) < DEFAULT_PEAK_BOUND, (
+            f"peak {peak}; {server.describe()}")
+        assert stub.GetSpec(env_pb2.GetSpecRequest(), timeout=5).limits.max_unsent_bytes == 256 << 20
+        for c in attackers:
+            c.close()
+        channel.close()
+    finally:
+        server.stop()
