@@ -121,7 +121,12 @@ class AdmissionInterceptor final : public grpc::experimental::Interceptor {
         info_(info),
         watch_(info->method() != nullptr && std::strcmp(info->method(), kHealthWatch) == 0),
         counts_bytes_(info->type() == ServerRpcInfo::Type::UNARY ||
-                      info->type() == ServerRpcInfo::Type::SERVER_STREAMING) {
+                      info->type() == ServerRpcInfo::Type::SERVER_STREAMING),
+        // The servers' own services are generated code sending their
+        // protobuf::Message response types; gRPC's built-in ones ("/grpc.":
+        // health sends a upb-encoded ByteBuffer in 1.51) are not assumed to.
+        protobuf_responses_(info->method() != nullptr &&
+                            std::strncmp(info->method(), "/grpc.", 6) != 0) {
     peer_ = info->server_context()->peer();
     refusal_ = state_->Admit(watch_, peer_);
     admitted_ = refusal_.empty();
@@ -153,8 +158,8 @@ class AdmissionInterceptor final : public grpc::experimental::Interceptor {
   // 4 MB in memory), which the call keeps until it ends.
   void Reserve(InterceptorBatchMethods* methods) {
     uint64_t in_memory = 0;
-    if (const void* unserialized = methods->GetSendMessage(); unserialized != nullptr) {
-      // Generated services send their response type, a protobuf::Message.
+    if (const void* unserialized = methods->GetSendMessage();
+        unserialized != nullptr && protobuf_responses_) {
       in_memory = static_cast<const google::protobuf::Message*>(unserialized)->SpaceUsedLong();
     }
     grpc::ByteBuffer* message = methods->GetSerializedSendMessage();
@@ -180,6 +185,7 @@ class AdmissionInterceptor final : public grpc::experimental::Interceptor {
   ServerRpcInfo* const info_;
   const bool watch_;
   const bool counts_bytes_;
+  const bool protobuf_responses_;
   bool admitted_ = false;
   bool cancelled_ = false;
   std::string refusal_;

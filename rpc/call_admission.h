@@ -12,7 +12,8 @@
 //   responses not yet written are counted per connection (the peer address)
 //   and per server, each as its serialized bytes plus the in-memory size of
 //   the message it came from (SpaceUsedLong; the call keeps both until it
-//   ends); a response that would pass either bound is
+//   ends; every service but gRPC's own "/grpc." ones must send generated
+//   protobuf messages, as the servers' services do); a response that would pass either bound is
 //   not sent and its call ends RESOURCE_EXHAUSTED; until that connection
 //   has read what it holds, its new calls are refused before their handlers
 //   run (a client that does not read gets no more work done). A bidirectional stream
