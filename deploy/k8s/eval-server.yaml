@@ -40,10 +40,13 @@ spec:
         - name: eval-server
           image: aeropilot:latest
           imagePullPolicy: IfNotPresent
+          # PLAINTEXT, NO TOKEN (--insecure-public), on purpose and only on the
+          # pod network: Kubernetes' gRPC probes cannot speak TLS. See
+          # env-server.yaml and docs/deploy.md ("TLS and a token") to close it.
           args: ["aeropilot-eval-server", "--address", "0.0.0.0:50051",
                  "--baseline-table", "/usr/local/share/aeropilot/baseline_gains.csv",
                  "--checkpoint-dir", "/var/lib/aeropilot/runs", "--drain-s", "5", "--shutdown-grace-s", "10",
-                 "--metrics-address", "0.0.0.0:9464"]
+                 "--metrics-address", "0.0.0.0:9464", "--insecure-public"]
           ports:
             - name: grpc
               containerPort: 50051

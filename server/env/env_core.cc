@@ -33,7 +33,7 @@ std::string SecondsText(double s) {
 }
 
 // The sim's spec plus this server's limits and version.
-v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
+v1::GetSpecResponse BuildSpec(const EnvLimits& limits, const rpc::ServerLimits& transport) {
   v1::GetSpecResponse spec;
   protocol::FillSimSpec(&spec);
   auto* l = spec.mutable_limits();
@@ -45,6 +45,16 @@ v1::GetSpecResponse BuildSpec(const EnvLimits& limits) {
   l->set_max_request_substeps(limits.max_request_substeps);
   l->set_session_idle_timeout_s(limits.session_idle_timeout_s);
   l->set_session_reclaim_idle_s(limits.session_reclaim_idle_s);
+  l->set_max_connections(transport.max_connections);
+  l->set_max_streams_per_connection(transport.max_streams_per_connection);
+  l->set_max_calls(transport.max_calls);
+  l->set_max_health_watches(transport.max_health_watches);
+  l->set_max_unsent_bytes_per_connection(transport.max_unsent_bytes_per_connection);
+  l->set_max_unsent_bytes(transport.max_unsent_bytes);
+  l->set_max_connection_idle_s(transport.max_connection_idle_s);
+  l->set_max_connection_age_s(transport.max_connection_age_s);
+  l->set_keepalive_time_s(transport.keepalive_time_s);
+  l->set_keepalive_timeout_s(transport.keepalive_timeout_s);
   spec.set_server_version(AEROPILOT_VERSION);
   return spec;
 }
@@ -95,7 +105,7 @@ std::string HostName() {
 
 EnvCore::EnvCore(const EnvServerConfig& config)
     : config_(config),
-      spec_(BuildSpec(config.limits)),
+      spec_(BuildSpec(config.limits, config.transport)),
       registry_(config.limits.max_episodes),
       scheduler_(SchedulingOf(config)),
       seed_counter_(0),

@@ -20,6 +20,7 @@
 
 #include "metrics/metrics_flags.h"
 #include "rpc/security_flags.h"
+#include "rpc/server_limits.h"
 #include "rpc/shutdown_flags.h"
 #include "server/env/env_server.h"
 #ifdef AEROPILOT_WITH_DM_ENV_RPC
@@ -84,6 +85,7 @@ int main(int argc, char** argv) {
   aeropilot::metrics::AddMetricsFlags(app, &config.metrics_address);
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &config.security);
+  aeropilot::rpc::AddServerLimitFlags(app, &config.transport);
   CLI11_PARSE(app, argc, argv);
 
   auto logger = spdlog::stderr_color_mt("env");
@@ -119,6 +121,11 @@ int main(int argc, char** argv) {
                config.limits.max_episodes_per_session, config.limits.max_batch,
                config.limits.idle_expiry_s, server.core().workers());
   spdlog::info("access: {}", aeropilot::rpc::DescribeServerSecurity(config.security));
+  spdlog::info("transport: {}", aeropilot::rpc::DescribeServerLimits(config.transport));
+  if (const std::string warning = aeropilot::rpc::ExposureWarning(config.security, config.address);
+      !warning.empty()) {
+    spdlog::warn("{}", warning);
+  }
   std::cout << "listening on " << server.address() << std::endl;
   if (!server.metrics_address().empty()) {
     std::cout << "metrics on http://" << server.metrics_address() << "/metrics" << std::endl;

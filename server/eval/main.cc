@@ -16,8 +16,11 @@
 #include "metrics/metrics_endpoint.h"
 #include "metrics/metrics_flags.h"
 #include "metrics/rpc_metrics_interceptor.h"
+#include "rpc/call_admission.h"
+#include "rpc/listener.h"
 #include "rpc/parse_status_interceptor.h"
 #include "rpc/security_flags.h"
+#include "rpc/server_limits.h"
 #include "rpc/shutdown_flags.h"
 #include "rpc/server_security.h"
 #include "server/eval/eval_service.h"
@@ -41,6 +44,13 @@ int main(int argc, char** argv) {
   aeropilot::rpc::ShutdownOptions shutdown;
   aeropilot::rpc::ServerSecurityOptions security;
   std::string metrics_address;
+  // Evaluations are long sync-API calls, each with its own worker threads;
+  // responses up to --max-message-mb must fit the unsent-bytes budget.
+  aeropilot::rpc::ServerLimits transport;
+  transport.max_calls = 256;
+  transport.max_health_watches = 64;
+  transport.max_unsent_bytes_per_connection = 256ull << 20;
+  transport.max_unsent_bytes = 768ull << 20;
   app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
   app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
       ->capture_default_str();
@@ -99,6 +109,7 @@ int main(int argc, char** argv) {
   aeropilot::metrics::AddMetricsFlags(app, &metrics_address);
   aeropilot::rpc::AddShutdownFlags(app, &shutdown);
   aeropilot::rpc::AddServerSecurityFlags(app, &security);
+  aeropilot::rpc::AddServerLimitFlags(app, &transport);
   CLI11_PARSE(app, argc, argv);
   if (max_trajectory_mb > max_message_mb) {
     spdlog::error("--max-trajectory-mb: {} exceeds --max-message-mb {} (such a reply could not "
@@ -116,6 +127,12 @@ int main(int argc, char** argv) {
       return 2;
     }
     opt.checkpoint_dir = *std::move(dir);
+  }
+  if (auto valid = aeropilot::rpc::ValidateServerLimits(
+          transport, static_cast<uint64_t>(max_message_mb) << 20);
+      !valid.ok()) {
+    spdlog::error("{}", std::string(valid.message()));
+    return 2;
   }
 
   // Installed layouts (the container) ship the table beside the binary:
@@ -150,14 +167,18 @@ int main(int argc, char** argv) {
   aeropilot::eval::EvalServiceImpl service(opt);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort(address, *creds, &port);
-  // No SO_REUSEPORT (gRPC's default on Linux): a port already taken is an
-  // error at start, not a port silently shared with another server.
-  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+  auto listener = aeropilot::rpc::Listener::Bind(address, transport, *creds, builder);
+  if (!listener.ok()) {
+    spdlog::error("--address: {}", std::string(listener.status().message()));
+    return 1;
+  }
+  const int port = (*listener)->port();
   builder.SetMaxSendMessageSize(max_message_mb * 1024 * 1024);
   builder.RegisterService(&service);
+  aeropilot::rpc::ApplyServerLimits(transport, builder);
+  aeropilot::rpc::CallAdmission admission(transport);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(admission.MakeInterceptorFactory());
   interceptors.push_back(aeropilot::rpc::MakeParseStatusInterceptorFactory());
   // Last: it records the status the interceptors before it left.
   if (metrics) {
@@ -165,12 +186,11 @@ int main(int argc, char** argv) {
   }
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (!server || port == 0) {
-    spdlog::error("--address: cannot listen on {} (port already in use, or not an address of "
-                  "this host)",
-                  address);
+  if (!server) {
+    spdlog::error("--address: cannot start the gRPC server on {}", address);
     return 1;
   }
+  (*listener)->Start();
   // "listening on HOST:PORT" with the bound port (scripts and tests parse it).
   const std::string host = address.substr(0, address.rfind(':'));
   spdlog::info("aeropilot-eval-server listening on {}:{}, {}, baseline {}", host, port,
@@ -186,6 +206,11 @@ int main(int argc, char** argv) {
                opt.max_trajectories,
                opt.checkpoint_dir ? "under " + opt.checkpoint_dir->path() : std::string("off"));
   if (metrics) spdlog::info("metrics on http://{}/metrics", metrics->address());
+  spdlog::info("transport: {}", aeropilot::rpc::DescribeServerLimits(transport));
+  if (const std::string warning = aeropilot::rpc::ExposureWarning(security, address);
+      !warning.empty()) {
+    spdlog::warn("{}", warning);
+  }
 
   std::thread waiter([&] {
     int sig = 0;
@@ -195,6 +220,7 @@ int main(int argc, char** argv) {
       health->SetServingStatus(false);  // every service, "" included
     }
     std::this_thread::sleep_for(shutdown.drain());
+    (*listener)->Stop();
     server->Shutdown(std::chrono::system_clock::now() + shutdown.grace());
   });
   server->Wait();
