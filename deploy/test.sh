@@ -14,7 +14,10 @@
 #     each replica's own EnvService.Stats counters start at zero.
 #  5. Runs a short training against dns:///env-server:50051 (round_robin).
 #  6. Checks from the servers' counters that every replica served episodes,
-#     and the trainer's summary that the run completed.
+#     and the trainer's summary that the run completed; a real Prometheus
+#     (Debian's, deploy/prometheus/prometheus.sh) scraping every replica's
+#     /metrics saw aeropilot_env_steps_total go from 0 before the training to
+#     what the replicas' own Stats counted after it (its HTTP query API).
 #  7. Evaluates the trained actor with the eval server.
 #  8. Tears everything down (also on failure or Ctrl-C) and stops dockerd if
 #     this script started it.
@@ -47,6 +50,7 @@ export DOCKER_BUILDKIT=0 COMPOSE_DOCKER_CLI_BUILD=0
 WORK=$(mktemp -d /tmp/aeropilot-deploy-test.XXXXXX)
 COMPOSE=(docker-compose --ansi never -f deploy/compose.yaml -p "$PROJECT")
 STARTED_DOCKERD_PID=""
+PROMETHEUS="$PROJECT-prometheus"
 STEP="start"
 T0=$SECONDS
 
@@ -62,6 +66,7 @@ teardown() {
     "${COMPOSE[@]}" logs --tail 40 >&2 2>/dev/null
   fi
   if docker info >/dev/null 2>&1; then
+    deploy/prometheus/prometheus.sh stop "$PROMETHEUS" >/dev/null 2>&1
     log "teardown: compose down"
     timeout 120 "${COMPOSE[@]}" down --volumes --remove-orphans --timeout 20 >/dev/null 2>&1
   fi
@@ -164,6 +169,26 @@ assert not busy, f"replicas already served episodes before the training: {busy}"
 print(f"    {n} replicas, fresh: {sorted(ids)}", file=sys.stderr)
 EOF
 
+# A real Prometheus on the stack's network scrapes every replica (DNS service
+# discovery on env-server, deploy/prometheus/prometheus.yml). Fresh replicas:
+# it must see all of them up and no step counted before the training.
+STEP="prometheus"
+deploy/prometheus/prometheus.sh stop "$PROMETHEUS" >/dev/null 2>&1 || true
+deploy/prometheus/prometheus.sh start "${PROJECT}_default" "$PROMETHEUS" ||
+  fail "Prometheus did not start"
+prom_value() {  # EXPR -> sum(EXPR) now, "" while it has no sample
+  deploy/prometheus/prometheus.sh query "$PROMETHEUS" "sum($1)" 2>/dev/null |
+    sed -n 's/.*=> \([-0-9.e+]*\) @.*/\1/p' | head -n1
+}
+deadline=$((SECONDS + 60))
+until [[ "$(prom_value 'up{job="aeropilot-env"}')" == "$REPLICAS" ]]; do
+  ((SECONDS < deadline)) || fail "Prometheus does not see $REPLICAS env-server targets up: $(prom_value 'up{job="aeropilot-env"}')"
+  sleep 1
+done
+before=$(prom_value aeropilot_env_steps_total)
+[[ "$before" == 0 ]] || fail "Prometheus counts $before env steps before the training"
+log "Prometheus scrapes $REPLICAS replicas, aeropilot_env_steps_total 0"
+
 # ---- 5. Training ---------------------------------------------------------------
 STEP="training"
 log "training: $TRAIN_EPISODES episodes, $TRAIN_WORKERS Session streams -> dns:///env-server:50051"
@@ -193,6 +218,16 @@ assert served >= summary["env_steps"], f"servers counted {served} steps, trainer
 print(f"    trainer: {summary['episodes']} episodes, {summary['env_steps']} env steps, "
       f"{summary['env_steps_per_s']:.0f} steps/s, best return {summary['best_return']}", file=sys.stderr)
 EOF
+
+STEP="prometheus after"
+served=$(/usr/bin/python3 -c 'import json,sys; print(sum(s["env_steps"] for s in json.load(open(sys.argv[1]))))' "$WORK/stats-after.json")
+deadline=$((SECONDS + 60))
+until [[ "$(prom_value aeropilot_env_steps_total)" == "$served" ]]; do
+  ((SECONDS < deadline)) || fail "Prometheus counts $(prom_value aeropilot_env_steps_total) env steps, the replicas' Stats $served"
+  sleep 1
+done
+calls=$(prom_value 'aeropilot_rpc_requests_total{job="aeropilot-env"}')
+log "Prometheus: aeropilot_env_steps_total 0 -> $served (= the replicas' Stats); $calls env calls counted"
 
 # ---- 7. Evaluation -------------------------------------------------------------
 STEP="evaluation"

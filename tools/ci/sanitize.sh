@@ -44,6 +44,9 @@ here="$PWD/tools/ci"
 export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$here/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$here/lsan.supp:print_suppressions=0"
-subset=()
-[[ -n "${TARGETS:-}" ]] && subset=(-E "_NOT_BUILT|^python_")
+# The hostile-client tests (tests/hostile) hold servers to the manifests'
+# memory limits; ASan's shadow, redzones and quarantine change a process's
+# memory by design, so they run on the release build only (tools/test.sh).
+subset=(-E "^hostile_")
+[[ -n "${TARGETS:-}" ]] && subset=(-E "_NOT_BUILT|^python_|^hostile_")
 (cd "$build_dir" && ctest --output-on-failure -j"$jobs" --timeout 600 "${subset[@]}" "$@")
