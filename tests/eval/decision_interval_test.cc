@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "nn/checkpoint_limits.h"
+#include "nn/file_bytes.h"
 #include "server/eval/checkpoint_policy.h"
 #include "server/eval/episode_runner.h"
 #include "server/eval/margins.h"
@@ -19,6 +21,13 @@ namespace {
 
 const std::string kActor =
     std::string(AEROPILOT_SOURCE_DIR) + "/docs/data/policies/aeropilot_seed1_final_actor.apck";
+
+// A committed checkpoint as the eval server reads it (its default limits).
+std::shared_ptr<const CheckpointGainPolicy> LoadActor(const std::string& path) {
+  const nn::CheckpointLimits limits;
+  const std::string bytes = nn::ReadFileBytes(path, limits.max_bytes).value();
+  return CheckpointGainPolicy::FromBytes(bytes, path, limits).value();
+}
 
 // The wrapped policy's gains with K_g times `k`: delta_c = K_g (x_I - q), so
 // this is the loop gain k of the paper's gain-margin trial, as an episode.
@@ -50,7 +59,7 @@ sim::EpisodeConfig ProjectStart(int i) {
 }
 
 TEST(EpisodeStability, AnIntervalTenActorIsStableOnTheProjectStarts) {
-  const auto actor = CheckpointGainPolicy::FromFile(kActor).value();
+  const auto actor = LoadActor(kActor);
   ASSERT_EQ(actor->decision_interval(), 10);
   int stable = 0, terminated = 0;
   for (int i = 0; i < 200; ++i) {
@@ -67,7 +76,7 @@ TEST(EpisodeStability, TheSameActorPastItsCriticalLoopGainIsUnstable) {
   // loop gain 4 flies a sound episode, 10 a fin limit cycle of several rad/s
   // that the growth test alone reads as sustained (interval 1) or growing
   // (interval 10): both unstable, at either interval.
-  const auto actor = CheckpointGainPolicy::FromFile(kActor).value();
+  const auto actor = LoadActor(kActor);
   sim::EpisodeRequest req;
   req.alpha0_deg = 0;
   req.mach0 = 3;
@@ -113,10 +122,8 @@ TEST(IntervalTenMargins, TheNominalRunIsStableAndThePmIsTheLoops) {
     double h;
   };
   for (const Case c : {Case{"seed5", 10000}, Case{"seed1", 8000}}) {
-    const auto actor = CheckpointGainPolicy::FromFile(std::string(AEROPILOT_SOURCE_DIR) +
-                                                      "/docs/data/runs/aeropilot/" + c.seed +
-                                                      "/final_actor.apck")
-                           .value();
+    const auto actor = LoadActor(std::string(AEROPILOT_SOURCE_DIR) + "/docs/data/runs/aeropilot/" +
+                                 c.seed + "/final_actor.apck");
     MarginOptions o;
     o.decision_interval = actor->decision_interval();
     ASSERT_EQ(o.decision_interval, 10);
