@@ -47,6 +47,17 @@ std::string MetricsAddress(const std::string& line) {
   return m[1];
 }
 
+// The "metrics on" line among the next start-up lines (a server may log
+// others first, e.g. the eval server's limits).
+std::string NextMetricsLine(ServerProcess& p) {
+  std::string line;
+  for (int i = 0; i < 8; ++i) {
+    line = p.Line();
+    if (line.find("metrics on ") != std::string::npos) break;
+  }
+  return line;
+}
+
 Exposition Scrape(const std::string& address) {
   absl::StatusOr<HttpResponse> r = HttpGet(address, "/metrics");
   EXPECT_TRUE(r.ok()) << r.status();
@@ -103,7 +114,7 @@ TEST(EnvServerMetrics, CountersHistogramsAndRejectionsMoveByWhatTheClientsDid) {
                                            "127.0.0.1:0", "--max-batch", "4", "--drain-s", "0"});
   const std::string address = p.ListeningAddress(std::regex("^listening on (\\S+)$"));
   ASSERT_FALSE(address.empty());
-  const std::string metrics = MetricsAddress(p.Line());
+  const std::string metrics = MetricsAddress(NextMetricsLine(p));
   ASSERT_FALSE(metrics.empty());
   // The endpoint is the process's second port, and serves only /metrics.
   EXPECT_EQ(p.ListeningPorts().size(), 2u);
@@ -235,7 +246,7 @@ TEST(EvalServerMetrics, EvaluateCallsAreCountedTimedAndRejectedByLimit) {
                    "--max-episodes", "4", "--threads-per-request", "1", "--drain-s", "0"});
   const std::string address = p.ListeningAddress(std::regex("listening on (127\\.0\\.0\\.1:[0-9]+),"));
   ASSERT_FALSE(address.empty());
-  const std::string metrics = MetricsAddress(p.Line());
+  const std::string metrics = MetricsAddress(NextMetricsLine(p));
   ASSERT_FALSE(metrics.empty());
 
   auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
