@@ -5,7 +5,11 @@
 # 1000000..1000199, apart from all training seeds; the trainer's divergence
 # rule: |alpha| > 60 deg, rewards floored at -10, -10 per step not flown).
 #   tools/experiments/run_results.sh [BUILD_DIR] [OUT_DIR] [GROUP...]
-# GROUP: default paper ablations variants baselines certify (all but certify when none given).
+# GROUP: default paper ablations variants baselines levers certify (all but levers and certify
+# when none given).
+# levers: ways toward the per-episode bound, each one change to the default recipe
+# (LEVERS picks them, LEVER_SEEDS the seeds, default 1..5); besides the 200 starts each final
+# actor is also scored on the 1000 held-out starts (env seeds 2000000.., eval_final_heldout.json).
 # certify (tools/experiments/certify.py) certifies the baselines and every
 # CERTIFY_RUNS/aeropilot/seed<S>/{final,best}_actor.apck (default CERTIFY_RUNS=OUT_DIR, i.e.
 # the default group's runs; docs/data/runs for the committed ones) through the eval server:
@@ -99,6 +103,22 @@ for group in $groups; do
             *) echo "unknown ablation $abl"; exit 2 ;;
           esac
           train abl_$abl aeropilot.yaml $s "${flags[@]}"
+        done
+      done
+      ;;
+    levers)  # one change to the default recipe at a time, toward the per-episode bound
+      for lever in ${LEVERS:-updates2 episodes2000 batch256}; do
+        case $lever in
+          updates2) flags=(--updates-per-step 2) ;;
+          episodes2000) flags=(--episodes 2000) ;;
+          batch256) flags=(--batch-size 256) ;;
+          *) echo "unknown lever $lever"; exit 2 ;;
+        esac
+        for s in ${LEVER_SEEDS:-1 2 3 4 5}; do
+          train lever_$lever aeropilot.yaml $s "${flags[@]}"
+          dir=$out/lever_$lever/seed$s
+          "$bin/aeropilot-evaluate" --address "$eval_target" --count 1000 --seed 2000000 \
+            --timeout-s 600 --checkpoint "$dir/final_actor.apck" --out "$dir/eval_final_heldout.json"
         done
       done
       ;;
