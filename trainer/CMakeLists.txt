@@ -9,12 +9,13 @@ target_link_libraries(aeropilot_ddpg PUBLIC aeropilot_nn yaml-cpp absl::status a
 
 # aeropilot_trainer: the env connections and the training loop, one concept a file:
 # env_session (one stream), env_fleet (all streams, slots, reconnects),
-# run_setup (the server's contract), episode_tracker (results -> transitions),
+# run_setup (the server's contract), gain_table (the actor's pre-training table), episode_tracker (results -> transitions),
 # run_log (CSV, progress, summary), run_state (state.apck), trainer (the loop).
 add_library(aeropilot_trainer
   env_session.cc
   env_fleet.cc
   run_setup.cc
+  gain_table.cc
   episode_tracker.cc
   run_log.cc
   run_state.cc

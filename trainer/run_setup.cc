@@ -165,6 +165,13 @@ absl::StatusOr<RunSetup> ResolveRunSetup(const ddpg::TrainerConfig& c, const v1:
     s.agent.initial_u.clear();
     for (int i = 0; i < s.action_size; ++i) s.agent.initial_u.push_back(s.action_map.Unmap(i, c.initial_gains[i]));
   }
+  if (!c.pretrain_table.empty()) {
+    std::vector<std::string> names;
+    for (const auto& d : observation.dims()) names.push_back(d.name());
+    absl::StatusOr<GainTable> table = ReadGainTable(c.pretrain_table, names, s.normaliser, s.action_map);
+    if (!table.ok()) return table.status();
+    s.pretrain = *std::move(table);
+  }
   s.episode_options = EpisodeOptions(c, s.max_steps);
   return s;
 }

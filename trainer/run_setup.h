@@ -10,6 +10,7 @@
 // episodes[0].options.mach0: 12 is outside [2, 4]").
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,7 @@
 #include "trainer/ddpg/agent.h"
 #include "trainer/ddpg/config.h"
 #include "trainer/env_session.h"
+#include "trainer/gain_table.h"
 
 namespace aeropilot::trainer {
 
@@ -34,13 +36,14 @@ struct RunSetup {
   nn::ActionMap action_map;
   ddpg::AgentOptions agent;               // sizes set; gamma per decision (gamma^action_repeat)
   v1::EpisodeOptions episode_options;     // every reset's options except the seed
+  std::optional<GainTable> pretrain;      // network.pretrain_table, read and mapped
 };
 
 // Fails (InvalidArgument, naming the config field) where the config does
 // not fit the server's spaces: sizes of observation.offset/scale,
 // network.initial_gains, noise.sigma, a custom action_map (also its bounds
 // against the server's action bounds), agent.action_repeat against the
-// episode length, sign_aware in fin mode.
+// episode length, sign_aware in fin mode, network.pretrain_table (gain_table.h).
 absl::StatusOr<RunSetup> ResolveRunSetup(const ddpg::TrainerConfig& config,
                                          const v1::GetSpecResponse& spec);
 

@@ -240,6 +240,13 @@ absl::Status Run::Prepare() {
     spdlog::warn("{}: no state.apck (the run stopped before its first checkpoint); starting at episode 0",
                  o_.out_dir);
   }
+  // Pre-training belongs to a run's start: a resumed run has its networks already.
+  if (!resumed && setup_.pretrain) {
+    const double rms = agent_.FitActor(setup_.pretrain->obs, setup_.pretrain->u, c_.pretrain_steps,
+                                       c_.pretrain_learning_rate);
+    spdlog::info("actor pre-trained on {} rows of {}: rms error {:.4f} in u after {} steps",
+                 setup_.pretrain->u.cols(), c_.pretrain_table, rms, c_.pretrain_steps);
+  }
   // No best episode yet: a best_actor.apck on disk belongs to episodes this run does not count.
   if (progress_.best_episode < 0) fs::remove(Out("best_actor.apck"));
   std::vector<std::string> action_names;

@@ -71,6 +71,41 @@ TEST(Agent, WarmStartSetsTheInitialAction) {
     for (int i = 0; i < 4; ++i) EXPECT_NEAR(u(i, j), o.initial_u[i], 1e-6);
 }
 
+// Pre-training on a table: the actor (and its target, which Update's
+// bootstrap uses) reproduces a state-dependent map it was fitted to; the
+// warm-started near-constant actor does not before the fit.
+TEST(Agent, FitActorReproducesATable) {
+  AgentOptions o;
+  o.obs_size = 3;
+  o.critic_obs_size = 3;
+  o.action_size = 2;
+  o.actor_output_init_scale = 0.01;
+  o.initial_u = {0.1, -0.1};
+  Agent agent(o, 5);
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<float> d(-1, 1);
+  nn::MatrixF obs(3, 300), u(2, 300);
+  for (int j = 0; j < 300; ++j) {
+    for (int i = 0; i < 3; ++i) obs(i, j) = d(rng);
+    u(0, j) = 0.6f * obs(1, j) - 0.2f * obs(2, j);
+    u(1, j) = -0.5f + 0.3f * obs(0, j) * obs(1, j);
+  }
+  const double before = (agent.Act(obs) - u).cwiseAbs().maxCoeff();
+  const double rms = agent.FitActor(obs, u, 3000, 3e-3);
+  const double after = (agent.Act(obs) - u).cwiseAbs().maxCoeff();
+  EXPECT_GT(before, 0.5);
+  EXPECT_LT(rms, 0.02);
+  EXPECT_LT(after, 0.1);
+  // The target actor follows: a critic-only update's target uses it, and the
+  // archive holds it beside the actor.
+  nn::TensorArchive archive;
+  agent.AddTo(&archive);
+  nn::Parameters target = nn::Parameters::ZerosLike(agent.actor().params());
+  ASSERT_TRUE(archive.ReadParameters("target_actor/", &target).ok());
+  for (size_t l = 0; l < target.weights.size(); ++l)
+    EXPECT_TRUE(target.weights[l].isApprox(agent.actor().params().weights[l]));
+}
+
 TEST(Agent, CriticWarmupLeavesTheActorAlone) {
   AgentOptions o;
   o.obs_size = o.critic_obs_size = o.action_size = 1;

@@ -42,6 +42,25 @@ Agent::Agent(const AgentOptions& o, uint64_t seed) : options_(o), rng_(seed) {
 
 const nn::MatrixF& Agent::Act(const nn::MatrixF& obs) { return actor_.Forward(obs, &act_ws_); }
 
+double Agent::FitActor(const nn::MatrixF& obs, const nn::MatrixF& u, int steps, double learning_rate) {
+  nn::AdamOptions options;
+  options.learning_rate = learning_rate;
+  nn::Adam opt(actor_.params(), options);
+  nn::Parameters grad = nn::Parameters::ZerosLike(actor_.params());
+  nn::Mlp::Workspace ws;
+  const float inv_n = 1.0f / static_cast<float>(obs.cols());
+  for (int i = 0; i < steps; ++i) {
+    const nn::MatrixF& y = actor_.Forward(obs, &ws);
+    nn::MatrixF dy = (y - u) * inv_n;  // d/dy of mean 0.5 |y - u|^2
+    grad.SetZero();
+    actor_.Backward(&ws, dy, &grad, nullptr);
+    opt.Step(&actor_.params(), &grad);
+  }
+  target_actor_ = actor_;
+  const nn::MatrixF& y = actor_.Forward(obs, &ws);
+  return std::sqrt(static_cast<double>((y - u).squaredNorm()) / static_cast<double>(u.size()));
+}
+
 void Agent::CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, UpdateStats* stats) {
   const nn::MatrixF& q = critics_[k].Forward(input, &critic_ws_);
   const float inv_n = 1.0f / static_cast<float>(q.cols());

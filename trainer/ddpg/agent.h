@@ -50,6 +50,14 @@ class Agent {
   // u = actor(obs) for normalised observations (obs_size x n).
   const nn::MatrixF& Act(const nn::MatrixF& obs);
 
+  // Supervised pre-training before any RL update: `steps` full-batch Adam
+  // steps (its own moments, learning rate `learning_rate`, no L2 or clipping)
+  // on mean 0.5 |actor(obs) - u|^2 over the columns of `obs` (obs_size x n,
+  // normalised) and `u` (action_size x n, in (-1, 1)); the target actor is
+  // then set to the fitted actor. The RL optimiser's moments are untouched.
+  // Returns the root mean square error per action after the fit.
+  double FitActor(const nn::MatrixF& obs, const nn::MatrixF& u, int steps, double learning_rate);
+
   // One gradient step on a mini-batch. With `train_actor` false only the
   // critics (and their targets) learn: the critic warm-up.
   UpdateStats Update(const Batch& batch, bool train_actor = true);

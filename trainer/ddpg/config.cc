@@ -167,6 +167,9 @@ TrainerConfig Parse(const YAML::Node& root) {
       net.Read("critic_hidden", &c.agent.critic_hidden);
       net.Read("actor_output_init_scale", &c.agent.actor_output_init_scale, 0.0, 10.0);
       net.Read("initial_gains", &c.initial_gains);
+      net.Read("pretrain_table", &c.pretrain_table);
+      net.Read("pretrain_steps", &c.pretrain_steps, 0, 10000000);
+      net.Read("pretrain_learning_rate", &c.pretrain_learning_rate, 0.0, 1.0);
       for (int s : c.agent.actor_hidden)
         if (s <= 0) throw ConfigError("network.actor_hidden: sizes must be > 0");
       for (int s : c.agent.critic_hidden)
@@ -345,7 +348,10 @@ std::string ConfigToYaml(const TrainerConfig& c) {
     << YAML::Key << "actor_hidden" << YAML::Value << YAML::Flow << c.agent.actor_hidden
     << YAML::Key << "critic_hidden" << YAML::Value << YAML::Flow << c.agent.critic_hidden
     << YAML::Key << "actor_output_init_scale" << YAML::Value << c.agent.actor_output_init_scale
-    << YAML::Key << "initial_gains" << YAML::Value << YAML::Flow << c.initial_gains << YAML::EndMap;
+    << YAML::Key << "initial_gains" << YAML::Value << YAML::Flow << c.initial_gains
+    << YAML::Key << "pretrain_table" << YAML::Value << c.pretrain_table
+    << YAML::Key << "pretrain_steps" << YAML::Value << c.pretrain_steps
+    << YAML::Key << "pretrain_learning_rate" << YAML::Value << c.pretrain_learning_rate << YAML::EndMap;
   e << YAML::Key << "agent" << YAML::Value << YAML::BeginMap
     << YAML::Key << "gamma" << YAML::Value << c.agent.gamma
     << YAML::Key << "tau" << YAML::Value << c.agent.tau

@@ -60,6 +60,12 @@ struct TrainerConfig {
   ActionMapKind action_map = ActionMapKind::kPaper;
   std::vector<nn::ActionDimension> action_map_custom;  // kCustom
   std::vector<double> initial_gains;  // optional warm start (physical action)
+  // Optional supervised pre-training of the actor before any RL update
+  // (trainer/gain_table.h): a CSV of starts and their gains, fitted for
+  // pretrain_steps full-batch Adam steps at pretrain_learning_rate.
+  std::string pretrain_table;  // empty: none
+  int pretrain_steps = 2000;
+  double pretrain_learning_rate = 1e-3;
 
   AgentOptions agent;  // sizes are filled in by run_setup from the server's spaces
   int batch_size = 64;
