@@ -107,8 +107,18 @@ for group in $groups; do
       done
       ;;
     levers)  # one change to the default recipe at a time, toward the per-episode bound
-      for lever in ${LEVERS:-updates2 episodes2000 batch256}; do
+      for lever in ${LEVERS:-updates2 pretrain pretrain_only episodes2000 batch256}; do
         case $lever in
+          # The actor fitted to per-episode optimal gains of 200 training-distribution starts
+          # (env seeds 3000000..: docs/data/runs/levers/), then the default's RL; pretrain_only
+          # stops within the warm-up (16 episodes, no update): the fitted actor alone.
+          pretrain) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv) ;;
+          # _mh: the table's rows repeated over alpha -20..40 deg (gain_table.py --alpha-grid).
+          pretrain_mh) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_mh.csv) ;;
+          pretrain_mh_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_mh.csv
+                                   --episodes 16) ;;
+          pretrain_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
+                                --episodes 16) ;;
           updates2) flags=(--updates-per-step 2) ;;
           episodes2000) flags=(--episodes 2000) ;;
           batch256) flags=(--batch-size 256) ;;

@@ -1,0 +1,40 @@
+"""Writes the actor's pre-training table (network.pretrain_table, trainer/gain_table.h).
+
+    gain_table.py GAIN_FIT_JSON STARTS_JSON OUT_CSV [--alpha-grid DEG,DEG,...]
+
+GAIN_FIT_JSON: aeropilot-gain-fit's report (its per_episode_optimum.gains, start i = env seed
+seed + i); STARTS_JSON: aeropilot-evaluate --episodes over the same starts (any policy: only
+each episode's start, alpha0_deg, mach0, h0_m, is read, matched by seed). The starts must not be
+the evaluation or held-out ones (env seeds 1000000.. and 2000000..): the table is training data.
+--alpha-grid: each start's row is written once per angle of attack of the grid instead of at its
+alpha0: the gains are constant over the episode, whose alpha sweeps far from alpha0 (to trim for
+the command, beyond 20 deg in the low-dynamic-pressure corner), so the actor is taught the same
+gains at every alpha it will see, i.e. a schedule in (M, h).
+"""
+import csv
+import json
+import sys
+
+
+def main(argv):
+    grid = None
+    if "--alpha-grid" in argv:
+        k = argv.index("--alpha-grid")
+        grid = [float(a) for a in argv[k + 1].split(",")]
+        argv = argv[:k] + argv[k + 2:]
+    fit = json.load(open(argv[1]))
+    starts = {e["seed"]: e for e in json.load(open(argv[2]))["per_episode"]}
+    seed0 = fit["seed"]
+    if 1000000 <= seed0 < 3000000 or 1000000 <= seed0 + fit["count"] - 1 < 3000000:
+        sys.exit(f"{argv[1]}: env seeds {seed0}.. overlap the evaluation or held-out starts")
+    with open(argv[3], "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["alpha0_deg", "mach0", "h0_m", "K_DC", "K_A", "K_I", "K_g"])
+        for i, gains in enumerate(fit["per_episode_optimum"]["gains"]):
+            s = starts[seed0 + i]
+            for alpha in grid or [s["alpha0_deg"]]:
+                w.writerow([repr(alpha), repr(s["mach0"]), repr(s["h0_m"])] + [repr(g) for g in gains])
+
+
+if __name__ == "__main__":
+    main(sys.argv)
