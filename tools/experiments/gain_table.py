@@ -1,6 +1,7 @@
 """Writes the actor's pre-training table (network.pretrain_table, trainer/gain_table.h).
 
     gain_table.py GAIN_FIT_JSON STARTS_JSON OUT_CSV [--alpha-grid DEG,DEG,...]
+                  [--fin-limit ROWS_JSON RAD]
 
 GAIN_FIT_JSON: aeropilot-gain-fit's report (its per_episode_optimum.gains, start i = env seed
 seed + i); STARTS_JSON: aeropilot-evaluate --episodes over the same starts (any policy: only
@@ -10,6 +11,10 @@ the evaluation or held-out ones (env seeds 1000000.. and 2000000..): the table i
 alpha0: the gains are constant over the episode, whose alpha sweeps far from alpha0 (to trim for
 the command, beyond 20 deg in the low-dynamic-pressure corner), so the actor is taught the same
 gains at every alpha it will see, i.e. a schedule in (M, h).
+--fin-limit: rows whose optimum, flown at its own start (row_stability.py's ROWS_JSON), swings
+the fin beyond RAD get the report's best single vector instead (the per-episode optimum ignores
+the fin: in the low-dynamic-pressure corner it buys return with fin beyond 90 deg, which the
+evaluator's verdict calls unstable, and an actor fitted to it overshoots there).
 """
 import csv
 import json
@@ -22,6 +27,11 @@ def main(argv):
         k = argv.index("--alpha-grid")
         grid = [float(a) for a in argv[k + 1].split(",")]
         argv = argv[:k] + argv[k + 2:]
+    fin_limit = None
+    if "--fin-limit" in argv:
+        k = argv.index("--fin-limit")
+        fin_limit = (json.load(open(argv[k + 1])), float(argv[k + 2]))
+        argv = argv[:k] + argv[k + 3:]
     fit = json.load(open(argv[1]))
     starts = {e["seed"]: e for e in json.load(open(argv[2]))["per_episode"]}
     seed0 = fit["seed"]
@@ -32,6 +42,11 @@ def main(argv):
         w.writerow(["alpha0_deg", "mach0", "h0_m", "K_DC", "K_A", "K_I", "K_g"])
         for i, gains in enumerate(fit["per_episode_optimum"]["gains"]):
             s = starts[seed0 + i]
+            if fin_limit:
+                row = fin_limit[0][i]
+                assert row["seed"] == seed0 + i
+                if row["peak_abs_delta_rad"] > fin_limit[1]:
+                    gains = fit["best_constant"]["gains"]
             for alpha in grid or [s["alpha0_deg"]]:
                 w.writerow([repr(alpha), repr(s["mach0"]), repr(s["h0_m"])] + [repr(g) for g in gains])
 

@@ -117,6 +117,16 @@ for group in $groups; do
           pretrain_mh) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_mh.csv) ;;
           pretrain_mh_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_mh.csv
                                    --episodes 16) ;;
+          pretrain_only_steps500) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
+                                         --set network.pretrain_steps=500 --episodes 16) ;;
+          pretrain_only_steps8000) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
+                                          --set network.pretrain_steps=8000 --episodes 16) ;;
+          # _fin: rows whose optimum swings the fin beyond 1.2 rad get the best single vector
+          # (gain_table.py --fin-limit).
+          pretrain_fin_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_fin.csv
+                                    --episodes 16) ;;
+          pretrain_fin_only_steps500) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_fin.csv
+                                             --set network.pretrain_steps=500 --episodes 16) ;;
           pretrain_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
                                 --episodes 16) ;;
           updates2) flags=(--updates-per-step 2) ;;
