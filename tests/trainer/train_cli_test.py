@@ -89,6 +89,24 @@ class UsageErrors(unittest.TestCase):
                              "divergence.alpha_max_deg:", "alpha_limit_deg: 0 is outside")
         self.assertFalse(os.path.exists(os.path.join(self.out, "episodes.csv")))
 
+    def test_a_pretraining_table_is_read_before_anything_is_written(self):
+        table = os.path.join(self.dir, "table.csv")
+        with open(table, "w") as f:
+            f.write("alpha0_deg,mach0,h0_m,K_DC,K_A,K_I,K_g\n1,3,9000,1.1,0.01,6,-0.3\nbad row\n")
+        with Server() as server:
+            args = ["--config", CONFIG, "--out", self.out, "--target", server.address, *SMALL]
+            self.assertUsage(train(*args, "--set", "network.pretrain_table=" + table),
+                             "network.pretrain_table:", table + ":3: need 7 finite numbers")
+            self.assertUsage(train(*args, "--set", "network.pretrain_table=/nonexistent/t.csv"),
+                             "network.pretrain_table: cannot read '/nonexistent/t.csv'")
+            self.assertFalse(os.path.exists(os.path.join(self.out, "episodes.csv")))
+            with open(table, "w") as f:
+                f.write("alpha0_deg,mach0,h0_m,K_DC,K_A,K_I,K_g\n1,3,9000,1.1,0.01,6,-0.3\n")
+            # The log says the fit ran (its rms error); the run then trains as usual.
+            info = [("info" if a == "warn" else a) for a in args]
+            self.assertEqual(train(*info, "--set", "network.pretrain_table=" + table)[0], 0)
+            self.assertIn("actor pre-trained on 1 rows", train.log_)
+
     def test_a_non_empty_out_needs_resume_or_force(self):
         with Server() as server:
             args = ["--config", CONFIG, "--out", self.out, "--target", server.address, *SMALL]
