@@ -107,7 +107,7 @@ for group in $groups; do
       done
       ;;
     levers)  # one change to the default recipe at a time, toward the per-episode bound
-      for lever in ${LEVERS:-updates2 pretrain pretrain_only episodes2000 batch256}; do
+      for lever in ${LEVERS:-updates2 episodes2000 batch256 pretrain pretrain_only pretrain_only_steps500 pretrain_only_steps8000 pretrain_mh pretrain_mh_only pretrain_fin_only pretrain_fin_only_steps500}; do
         case $lever in
           # The actor fitted to per-episode optimal gains of 200 training-distribution starts
           # (env seeds 3000000..: docs/data/runs/levers/), then the default's RL; pretrain_only
