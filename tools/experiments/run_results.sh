@@ -5,7 +5,11 @@
 # 1000000..1000199, apart from all training seeds; the trainer's divergence
 # rule: |alpha| > 60 deg, rewards floored at -10, -10 per step not flown).
 #   tools/experiments/run_results.sh [BUILD_DIR] [OUT_DIR] [GROUP...]
-# GROUP: default paper ablations variants baselines certify (all but certify when none given).
+# GROUP: default paper ablations variants baselines levers certify (all but levers and certify
+# when none given).
+# levers: ways toward the per-episode bound, each one change to the default recipe
+# (LEVERS picks them, LEVER_SEEDS the seeds, default 1..5); besides the 200 starts each final
+# actor is also scored on the 1000 held-out starts (env seeds 2000000.., eval_final_heldout.json).
 # certify (tools/experiments/certify.py) certifies the baselines and every
 # CERTIFY_RUNS/aeropilot/seed<S>/{final,best}_actor.apck (default CERTIFY_RUNS=OUT_DIR, i.e.
 # the default group's runs; docs/data/runs for the committed ones) through the eval server:
@@ -99,6 +103,42 @@ for group in $groups; do
             *) echo "unknown ablation $abl"; exit 2 ;;
           esac
           train abl_$abl aeropilot.yaml $s "${flags[@]}"
+        done
+      done
+      ;;
+    levers)  # one change to the default recipe at a time, toward the per-episode bound
+      for lever in ${LEVERS:-updates2 episodes2000 batch256 pretrain pretrain_only pretrain_only_steps500 pretrain_only_steps8000 pretrain_mh pretrain_mh_only pretrain_fin_only pretrain_fin_only_steps500}; do
+        case $lever in
+          # The actor fitted to per-episode optimal gains of 200 training-distribution starts
+          # (env seeds 3000000..: docs/data/runs/levers/), then the default's RL; pretrain_only
+          # stops within the warm-up (16 episodes, no update): the fitted actor alone.
+          pretrain) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv) ;;
+          # _mh: the table's rows repeated over alpha -20..40 deg (gain_table.py --alpha-grid).
+          pretrain_mh) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_mh.csv) ;;
+          pretrain_mh_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_mh.csv
+                                   --episodes 16) ;;
+          pretrain_only_steps500) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
+                                         --set network.pretrain_steps=500 --episodes 16) ;;
+          pretrain_only_steps8000) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
+                                          --set network.pretrain_steps=8000 --episodes 16) ;;
+          # _fin: rows whose optimum swings the fin beyond 1.2 rad get the best single vector
+          # (gain_table.py --fin-limit).
+          pretrain_fin_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_fin.csv
+                                    --episodes 16) ;;
+          pretrain_fin_only_steps500) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_fin.csv
+                                             --set network.pretrain_steps=500 --episodes 16) ;;
+          pretrain_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
+                                --episodes 16) ;;
+          updates2) flags=(--updates-per-step 2) ;;
+          episodes2000) flags=(--episodes 2000) ;;
+          batch256) flags=(--batch-size 256) ;;
+          *) echo "unknown lever $lever"; exit 2 ;;
+        esac
+        for s in ${LEVER_SEEDS:-1 2 3 4 5}; do
+          train lever_$lever aeropilot.yaml $s "${flags[@]}"
+          dir=$out/lever_$lever/seed$s
+          "$bin/aeropilot-evaluate" --address "$eval_target" --count 1000 --seed 2000000 \
+            --timeout-s 600 --checkpoint "$dir/final_actor.apck" --out "$dir/eval_final_heldout.json"
         done
       done
       ;;
