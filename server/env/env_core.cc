@@ -14,6 +14,7 @@
 #include "server/env/batch_errors.h"
 #include "server/env/batch_results.h"
 #include "server/env/reset_batch.h"
+#include "server/env/seconds_text.h"
 #include "server/env/step_batch.h"
 #include "server/protocol/spec.h"
 #include "server/sim/options.h"
@@ -25,12 +26,6 @@
 
 namespace aeropilot::env {
 namespace {
-
-std::string SecondsText(double s) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", s);
-  return buf;
-}
 
 // The sim's spec plus this server's limits and version.
 v1::GetSpecResponse BuildSpec(const EnvLimits& limits, const rpc::ServerLimits& transport) {

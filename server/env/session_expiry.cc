@@ -10,15 +10,10 @@
 #include <spdlog/spdlog.h>
 
 #include "server/env/episode_registry.h"
+#include "server/env/seconds_text.h"
 
 namespace aeropilot::env {
 namespace {
-
-std::string Seconds(double s) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", s);
-  return buf;
-}
 
 int64_t CutoffNs(double idle_s) {
   return NowNs() - static_cast<int64_t>(idle_s * 1e9);
@@ -70,7 +65,7 @@ uint32_t SessionExpiry::ExpireIdle() {
   const uint32_t n = EndIdleSince(
       CutoffNs(idle_timeout_s_),
       grpc::Status(grpc::StatusCode::UNAVAILABLE,
-                   "Session stream idle for " + Seconds(idle_timeout_s_) +
+                   "Session stream idle for " + SecondsText(idle_timeout_s_) +
                        " s (session-idle-timeout-s): ended, its episodes freed; open a new "
                        "stream"));
   if (n > 0) spdlog::info("ended {} Session streams idle for {} s", n, idle_timeout_s_);
@@ -83,7 +78,7 @@ uint32_t SessionExpiry::Reclaim() {
       CutoffNs(reclaim_idle_s_),
       grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                    "Session stream ended to make room: the server was full (max-episodes) and "
-                   "this stream had been idle at least " + Seconds(reclaim_idle_s_) +
+                   "this stream had been idle at least " + SecondsText(reclaim_idle_s_) +
                        " s (session-reclaim-idle-s); its episodes were freed"));
   if (n > 0) spdlog::info("server full: ended {} Session streams idle for {} s", n, reclaim_idle_s_);
   return n;
