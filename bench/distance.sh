@@ -142,10 +142,10 @@ session_bench() {  # TARGET LABEL -> env_grpc_bench's Session cases (its JSON)
   "$bin/env_grpc_bench" --target "$1" --only Session --seconds "$seconds" --rounds 2 \
     --json "$work/bench-$2.json" >"$work/bench-$2.log" 2>&1 ||
     { echo "distance.sh: env_grpc_bench failed against $2:" >&2; cat "$work/bench-$2.log" >&2; exit 1; }
-  cat "$work/bench-$2.json"
+  "$python" -c 'import json, sys; print(json.dumps(json.load(open(sys.argv[1]))))' "$work/bench-$2.json"
 }
 
-results="$work/results.jsonl"
+results="$out/results.jsonl"  # one JSON object a line
 : >"$results"
 measure() {  # LABEL RTT_MS TARGET (a failing measurement stops the script)
   local label=$1 rtt=$2 target=$3 s n r
@@ -192,5 +192,12 @@ for n in (256, 1024):
     vals = [cell(l, "vector_env", lambda r: r["num_envs"] == n) for l in links]
     print(f"| VectorAirframeEnv, {n} envs: env steps/s | " +
           " | ".join(f"{v['env_steps_per_s']:.0f}" for v in vals) + " |")
+for case in ("Session 1 stream x 1", "Session columns 1 stream x 256",
+             "Session columns 1 stream x 4096", "Session columns 2 streams x 4096"):
+    vals = []
+    for l in links:
+        r = cell(l, "session_bench", lambda r: True)
+        vals.append(next(c["steps_per_s"] for c in r["cases"] if c["name"] == case))
+    print(f"| C++ {case}: env steps/s | " + " | ".join(f"{v:.0f}" for v in vals) + " |")
 print(f"\nwritten: {sys.argv[2]}")
 PY
