@@ -127,6 +127,14 @@ for group in $groups; do
                                     --episodes 16) ;;
           pretrain_fin_only_steps500) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_fin.csv
                                              --set network.pretrain_steps=500 --episodes 16) ;;
+          # _shrink75: every row moved a quarter of the way back to the best single vector
+          # (gain_table.py --shrink 0.75), a table smoother across starts.
+          pretrain_shrink75_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_shrink75.csv
+                                         --set network.pretrain_steps=500 --episodes 16) ;;
+          # A diagnostic, not a recipe: the actor fitted to the per-episode optima of the 200
+          # evaluation starts themselves (gain_table.py --in-sample), scored on those starts.
+          diag_insample_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_insample_200.csv
+                                     --set network.pretrain_steps=500 --episodes 16) ;;
           pretrain_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
                                 --episodes 16) ;;
           updates2) flags=(--updates-per-step 2) ;;
