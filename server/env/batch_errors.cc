@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
+
+#include "server/protocol/packed_array.h"
 
 namespace aeropilot::env {
 
@@ -9,6 +12,21 @@ absl::Status BatchTooLarge(const std::string& list, size_t n, uint32_t max_batch
                            const char* noun) {
   return absl::ResourceExhaustedError(list + ": " + std::to_string(n) + " " + noun +
                                       " exceed the batch limit of " + std::to_string(max_batch));
+}
+
+absl::Status DecodeColumnIds(const std::string& bytes, uint32_t max_batch,
+                             std::string_view empty_why, std::vector<EpisodeId>* ids) {
+  constexpr std::string_view kField = "columns.episode_ids";
+  size_t n = 0;
+  if (absl::Status s = protocol::PackedU64Count(kField, bytes, &n); !s.ok()) return s;
+  if (n == 0) {
+    return absl::InvalidArgumentError(std::string(kField) + ": empty batch (" +
+                                      std::string(empty_why) + ")");
+  }
+  if (n > max_batch) return BatchTooLarge(std::string(kField), n, max_batch, "rows");
+  ids->resize(n);
+  std::memcpy(ids->data(), bytes.data(), n * sizeof(EpisodeId));
+  return absl::OkStatus();
 }
 
 absl::Status DuplicateInBatch(const std::string& dup_field, EpisodeId id,

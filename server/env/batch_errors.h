@@ -1,10 +1,12 @@
 // The batch-level errors of Reset / Step / Close, shared by both wire forms
 // (per-episode items and columns): the form only changes the field paths
-// (docs/bad-input.md, docs/protocol.md "Columnar batches").
+// (docs/bad-input.md, docs/protocol.md "Columnar batches"); and the one
+// decoding of the columnar id array, whose checks raise them.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -16,6 +18,13 @@ namespace aeropilot::env {
 // RESOURCE_EXHAUSTED "<list>: 9 items exceed the batch limit of 8".
 absl::Status BatchTooLarge(const std::string& list, size_t n, uint32_t max_batch,
                            const char* noun = "items");
+
+// Decodes the columnar id array `bytes` (columns.episode_ids of StepColumns
+// and ResetColumns) into `ids`: INVALID_ARGUMENT if it is not whole uint64
+// values, or is empty ("columns.episode_ids: empty batch (<empty_why>)"),
+// RESOURCE_EXHAUSTED past `max_batch` rows (BatchTooLarge).
+absl::Status DecodeColumnIds(const std::string& bytes, uint32_t max_batch,
+                             std::string_view empty_why, std::vector<EpisodeId>* ids);
 
 // INVALID_ARGUMENT "<dup_field>: episode <id> appears more than once in the
 // batch (also <first_row>); each episode at most once per request".

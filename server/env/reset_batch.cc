@@ -1,6 +1,5 @@
 #include "server/env/reset_batch.h"
 
-#include <cstring>
 
 #include "server/env/batch_errors.h"
 #include "server/env/step_batch.h"
@@ -47,16 +46,12 @@ absl::Status ResetBatch::Decode(const v1::ResetRequest& request, uint32_t max_ba
 }
 
 absl::Status ResetBatch::DecodeColumns(const v1::ResetColumns& c, uint32_t max_batch) {
-  size_t n = 0;
-  if (absl::Status s = protocol::PackedU64Count("columns.episode_ids", c.episode_ids(), &n);
+  if (absl::Status s = DecodeColumnIds(c.episode_ids(), max_batch,
+                                       "one uint64 per episode; 0 creates one", &ids_);
       !s.ok()) {
     return s;
   }
-  if (n == 0) {
-    return absl::InvalidArgumentError(
-        "columns.episode_ids: empty batch (one uint64 per episode; 0 creates one)");
-  }
-  if (n > max_batch) return BatchTooLarge("columns.episode_ids", n, max_batch, "rows");
+  const size_t n = ids_.size();
   const size_t per_episode = static_cast<size_t>(c.per_episode_options_size());
   if (per_episode != 0 && per_episode != n) {
     return absl::InvalidArgumentError(
@@ -70,8 +65,6 @@ absl::Status ResetBatch::DecodeColumns(const v1::ResetColumns& c, uint32_t max_b
       return s;
     }
   }
-  ids_.resize(n);
-  std::memcpy(ids_.data(), c.episode_ids().data(), n * sizeof(uint64_t));
   requests_.resize(n);
   if (per_episode == 0) {
     absl::StatusOr<sim::EpisodeRequest> shared = protocol::ToEpisodeRequest(c.options());

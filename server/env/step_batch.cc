@@ -70,16 +70,12 @@ absl::Status StepBatch::Decode(const v1::StepRequest& request, uint32_t max_batc
         "steps, columns: both set (a request is either per-episode items or columns)");
   }
   const v1::StepColumns& c = request.columns();
-  size_t n = 0;
-  if (absl::Status s = protocol::PackedU64Count("columns.episode_ids", c.episode_ids(), &n);
+  if (absl::Status s = DecodeColumnIds(c.episode_ids(), max_batch,
+                                       "send at least one uint64 id and its action row", &ids_);
       !s.ok()) {
     return s;
   }
-  if (n == 0) {
-    return absl::InvalidArgumentError(
-        "columns.episode_ids: empty batch (send at least one uint64 id and its action row)");
-  }
-  if (n > max_batch) return BatchTooLarge("columns.episode_ids", n, max_batch, "rows");
+  const size_t n = ids_.size();
   rows_ = static_cast<int>(n);
   sim::ActionMode mode;
   if (!ModeOfActionSize(c.action_dim(), &mode)) {
@@ -93,8 +89,6 @@ absl::Status StepBatch::Decode(const v1::StepRequest& request, uint32_t max_batc
       !s.ok()) {
     return s;
   }
-  ids_.resize(n);
-  std::memcpy(ids_.data(), c.episode_ids().data(), n * sizeof(uint64_t));
   actions_.resize(n * action_dim_);
   std::memcpy(actions_.data(), c.actions().data(), actions_.size() * sizeof(double));
   // The per-episode rule (sim::ValidateAction): every entry finite.
