@@ -1,6 +1,6 @@
-# Sourced by deploy/swarm_test.sh and deploy/sweep.sh (bash, set -euo pipefail):
-# a Docker engine that answers and the aeropilot image, the way deploy/test.sh
-# gets them (Debian's docker.io/docker-compose/debootstrap, dockerd started
+# Sourced by deploy/test.sh, deploy/swarm_test.sh and deploy/sweep.sh (bash,
+# set -euo pipefail): a Docker engine that answers and the aeropilot image
+# (Debian's docker.io/docker-compose/debootstrap, dockerd started
 # when no engine answers, the base image from deploy/build-base-image.sh, the
 # image built through compose, so every script hits one build cache).
 #
@@ -36,8 +36,8 @@ engine_ensure_docker() {
   log "engine $(docker info --format '{{.ServerVersion}} storage={{.Driver}} cgroup={{.CgroupVersion}}')"
 }
 
-# Builds $AEROPILOT_IMAGE exactly as deploy/test.sh does (a cache hit when
-# test.sh built this tree before). $1: a scratch directory for the build log.
+# Builds $AEROPILOT_IMAGE (a cache hit when one of the scripts built this tree
+# before). $1: a scratch directory for the build log.
 engine_build_image() {
   timeout 1200 deploy/build-base-image.sh || fail "could not build debian:bookworm-slim"
   log "building $AEROPILOT_IMAGE (cached unless the sources changed)"

@@ -35,7 +35,6 @@ cd "$(dirname "$0")/.."
 REPLICAS=${REPLICAS:-3}
 PROJECT=${PROJECT:-aeropilot-test}
 RUN_NAME=${RUN_NAME:-deploy-test}
-export AEROPILOT_IMAGE=${AEROPILOT_IMAGE:-aeropilot:latest}
 export TRAIN_EPISODES=${TRAIN_EPISODES:-48}
 export TRAIN_WORKERS=${TRAIN_WORKERS:-6}
 export TRAIN_SEED=${TRAIN_SEED:-1}
@@ -44,18 +43,18 @@ export TRAIN_CONFIG=${TRAIN_CONFIG:-aeropilot}
 export TRAIN_EPISODES_PER_WORKER=${TRAIN_EPISODES_PER_WORKER:-2}
 export RUN_NAME
 export EVAL_PORT=${EVAL_PORT:-0}  # 0: Docker picks a free loopback port
-# The legacy builder honours the root .dockerignore and needs no buildx plugin.
-export DOCKER_BUILDKIT=0 COMPOSE_DOCKER_CLI_BUILD=0
 
 WORK=$(mktemp -d /tmp/aeropilot-deploy-test.XXXXXX)
 COMPOSE=(docker-compose --ansi never -f deploy/compose.yaml -p "$PROJECT")
-STARTED_DOCKERD_PID=""
 PROMETHEUS="$PROJECT-prometheus"
 STEP="start"
 T0=$SECONDS
 
 log() { printf '[deploy/test %4ds] %s\n' $((SECONDS - T0)) "$*" >&2; }
 fail() { log "FAIL ($STEP): $*"; exit 1; }
+# The engine and the image (sets AEROPILOT_IMAGE and the legacy builder).
+# shellcheck source=deploy/engine.sh
+source deploy/engine.sh
 
 teardown() {
   local rc=$?
@@ -70,11 +69,7 @@ teardown() {
     log "teardown: compose down"
     timeout 120 "${COMPOSE[@]}" down --volumes --remove-orphans --timeout 20 >/dev/null 2>&1
   fi
-  if [[ -n $STARTED_DOCKERD_PID ]]; then
-    log "teardown: stopping the dockerd this script started (pid $STARTED_DOCKERD_PID)"
-    kill -TERM "$STARTED_DOCKERD_PID" 2>/dev/null
-    for _ in $(seq 30); do kill -0 "$STARTED_DOCKERD_PID" 2>/dev/null || break; sleep 1; done
-  fi
+  engine_stop_started_dockerd
   rm -rf -- "$WORK"
   if [[ $rc -eq 0 ]]; then log "PASS"; fi
   exit $rc
@@ -89,40 +84,14 @@ bash deploy/k8s/validate.sh >&2 || fail "deploy/k8s does not validate against Ku
 
 # ---- 1. Docker ---------------------------------------------------------------
 STEP="docker"
-missing=()
-command -v docker >/dev/null || missing+=(docker.io)
-command -v dockerd >/dev/null || missing+=(docker.io)
-command -v docker-compose >/dev/null || missing+=(docker-compose)
-command -v debootstrap >/dev/null || missing+=(debootstrap)
-if ((${#missing[@]})); then
-  [[ $(id -u) -eq 0 ]] || fail "missing ${missing[*]} (apt-get install them, or run as root)"
-  log "installing ${missing[*]}"
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${missing[@]}" >/dev/null ||
-    { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${missing[@]}" >/dev/null; }
-fi
-if ! docker info >/dev/null 2>&1; then
-  [[ $(id -u) -eq 0 ]] || fail "no Docker engine answers and starting dockerd needs root"
-  log "starting dockerd (log: /tmp/aeropilot-dockerd.log)"
-  dockerd >/tmp/aeropilot-dockerd.log 2>&1 &
-  STARTED_DOCKERD_PID=$!
-  for _ in $(seq 60); do docker info >/dev/null 2>&1 && break; sleep 1; done
-  docker info >/dev/null 2>&1 || fail "dockerd did not come up in 60 s (see /tmp/aeropilot-dockerd.log)"
-fi
-log "engine $(docker info --format '{{.ServerVersion}} storage={{.Driver}} cgroup={{.CgroupVersion}}')"
+engine_ensure_docker
 
 # A previous run killed hard may have left its stack behind.
 timeout 120 "${COMPOSE[@]}" down --volumes --remove-orphans --timeout 5 >/dev/null 2>&1 || true
 
-# ---- 2. Base image -----------------------------------------------------------
-STEP="base image"
-timeout 1200 deploy/build-base-image.sh || fail "could not build debian:bookworm-slim"
-
-# ---- 3. Image ------------------------------------------------------------------
+# ---- 2, 3. Base image and image -------------------------------------------------
 STEP="image build"
-log "building $AEROPILOT_IMAGE (first build compiles the project: several minutes)"
-timeout 2400 "${COMPOSE[@]}" build env-server >"$WORK/build.log" 2>&1 ||
-  { tail -40 "$WORK/build.log" >&2; fail "image build failed"; }
-docker image inspect "$AEROPILOT_IMAGE" --format 'image {{.Id}} {{.Size}} bytes' | sed 's/^/    /' >&2
+engine_build_image "$WORK"
 
 # ---- 4. Stack ------------------------------------------------------------------
 STEP="stack up"
