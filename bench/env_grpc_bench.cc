@@ -279,17 +279,35 @@ class UnaryStats final : public Case {
   v1::StatsResponse resp_;
 };
 
+// The name of a Session case: "Session[ columns] 2 streams x 4096[ (no state)]".
+std::string SessionName(const char* form, int streams, int n, const char* suffix = "") {
+  return std::string("Session") + form + " " + std::to_string(streams) +
+         (streams > 1 ? " streams x " : " stream x ") + std::to_string(n) + suffix;
+}
+
 // `streams` Session streams with n episodes each, stepping in lockstep (the
-// next request after the response, as a trainer that needs the observation).
-class SessionBatch final : public Case {
+// next request after the response, as a trainer that needs the observation),
+// re-Reset every 200 steps. `Form` is the wire form: it builds the messages
+// and reads the replies, the loop is the same for both:
+//   Form(int n, FormArgs...);
+//   static constexpr const char* kName;             // "" or " columns"
+//   static constexpr bool kLatency;                 // 1-episode cases time calls
+//   void FirstReset(v1::ResetRequest*) const;       // creates the n episodes
+//   // From the first Reset's reply: the step and re-Reset requests.
+//   void Requests(const v1::ResetResponse&, v1::StepRequest*, v1::ResetRequest*);
+//   int64_t Read(const v1::StepResponse&);          // env-steps; fails if wrong
+template <class Form>
+class SessionCase final : public Case {
  public:
-  SessionBatch(v1::EnvService::Stub& stub, int streams, int n)
-      : Case("Session " + std::to_string(streams) + (streams > 1 ? " streams x " : " stream x ") +
-                 std::to_string(n),
-             n == 1) {
-    for (int s = 0; s < streams; ++s) streams_.push_back(std::make_unique<Stream>(stub, n));
+  template <class... FormArgs>
+  SessionCase(std::string name, v1::EnvService::Stub& stub, int streams, int n,
+              FormArgs... form_args)
+      : Case(std::move(name), Form::kLatency && n == 1) {
+    for (int s = 0; s < streams; ++s) {
+      streams_.push_back(std::make_unique<Stream>(stub, Form(n, form_args...)));
+    }
   }
-  ~SessionBatch() override {
+  ~SessionCase() override {
     for (auto& s : streams_) s->End();
   }
   int64_t Run(double seconds) override {
@@ -308,21 +326,18 @@ class SessionBatch final : public Case {
  private:
   class Stream {
    public:
-    Stream(v1::EnvService::Stub& stub, int n) : arena_(ArenaOptions()) {
+    Stream(v1::EnvService::Stub& stub, Form form) : form_(std::move(form)), arena_(ArenaOptions()) {
       stream_ = stub.Session(&ctx_);
       v1::SessionRequest req;
       req.set_request_id(++rid_);
-      *req.mutable_reset() = ResetOf({}, n);
+      form_.FirstReset(req.mutable_reset());
       v1::SessionResponse resp;
       if (!stream_->Write(req) || !stream_->Read(&resp) || !resp.has_reset()) {
-        Fail("Session Reset", resp.error().message());
+        Fail(Name("Reset").c_str(), resp.error().message());
       }
-      std::vector<uint64_t> ids;
-      for (const auto& e : resp.reset().episodes()) ids.push_back(e.episode_id());
-      *step_.mutable_step() = StepOf(ids);
-      *reset_.mutable_reset() = ResetOf(ids, 0);
+      form_.Requests(resp.reset(), step_.mutable_step(), reset_.mutable_reset());
     }
-    int64_t Run(double seconds, SessionBatch* record) {
+    int64_t Run(double seconds, SessionCase* record) {
       int64_t steps = 0;
       const auto end = Deadline(seconds);
       while (Clock::now() < end) {
@@ -334,9 +349,9 @@ class SessionBatch final : public Case {
         const auto t0 = Clock::now();
         step_.set_request_id(++rid_);
         const v1::SessionResponse* r = Exchange(step_);
-        if (!r->has_step()) Fail("Session Step", r->error().message());
+        if (!r->has_step()) Fail(Name("Step").c_str(), r->error().message());
         if (record) record->Record(Seconds(Clock::now() - t0) * 1e6);
-        steps += r->step().results_size();
+        steps += form_.Read(r->step());
       }
       return steps;
     }
@@ -349,6 +364,9 @@ class SessionBatch final : public Case {
     }
 
    private:
+    static std::string Name(const char* call) {
+      return std::string("Session") + Form::kName + " " + call;
+    }
     static google::protobuf::ArenaOptions ArenaOptions() {
       google::protobuf::ArenaOptions o;
       o.start_block_size = 16 << 10;
@@ -364,6 +382,7 @@ class SessionBatch final : public Case {
       return r;
     }
 
+    Form form_;
     grpc::ClientContext ctx_;
     std::unique_ptr<grpc::ClientReaderWriter<v1::SessionRequest, v1::SessionResponse>> stream_;
     google::protobuf::Arena arena_;
@@ -374,118 +393,70 @@ class SessionBatch final : public Case {
   std::vector<std::unique_ptr<Stream>> streams_;
 };
 
-// The columnar form of SessionBatch (env.proto, "Columnar batches"): ids and
-// actions as packed arrays, results as packed columns (with the full state
-// unless `with_state` is false), re-Reset every 200 steps with one shared
-// options message. The client copies the observations, rewards and flags
-// out of the reply, as a vectorised environment hands them on.
-class SessionColumns final : public Case {
+// The per-episode form: one item per episode in requests and replies.
+class ItemForm {
  public:
-  SessionColumns(v1::EnvService::Stub& stub, int streams, int n, bool with_state)
-      : Case("Session columns " + std::to_string(streams) +
-             (streams > 1 ? " streams x " : " stream x ") + std::to_string(n) +
-             (with_state ? "" : " (no state)")) {
-    for (int s = 0; s < streams; ++s) {
-      streams_.push_back(std::make_unique<Stream>(stub, n, with_state));
-    }
+  static constexpr const char* kName = "";
+  static constexpr bool kLatency = true;  // a 1-episode case measures latency
+  explicit ItemForm(int n) : n_(n) {}
+  void FirstReset(v1::ResetRequest* reset) const { *reset = ResetOf({}, n_); }
+  void Requests(const v1::ResetResponse& first, v1::StepRequest* step,
+                v1::ResetRequest* reset) const {
+    std::vector<uint64_t> ids;
+    for (const auto& e : first.episodes()) ids.push_back(e.episode_id());
+    *step = StepOf(ids);
+    *reset = ResetOf(ids, 0);
   }
-  ~SessionColumns() override {
-    for (auto& s : streams_) s->End();
+  int64_t Read(const v1::StepResponse& step) const { return step.results_size(); }
+
+ private:
+  int n_;
+};
+
+// The columnar form (env.proto, "Columnar batches"): ids and actions as
+// packed arrays, results as packed columns (with the full state unless
+// `with_state` is false), re-Reset with one shared options message. The
+// client copies the observations, rewards and flags out of the reply, as a
+// vectorised environment hands them on.
+class ColumnForm {
+ public:
+  static constexpr const char* kName = " columns";
+  static constexpr bool kLatency = false;
+  ColumnForm(int n, bool with_state)
+      : n_(n), with_state_(with_state), observations_(n * 3), rewards_(n), done_(n) {}
+  void FirstReset(v1::ResetRequest* reset) const {
+    reset->mutable_columns()->set_episode_ids(std::string(n_ * sizeof(uint64_t), '\0'));
   }
-  int64_t Run(double seconds) override {
-    if (streams_.size() == 1) return streams_[0]->Run(seconds);
-    std::vector<int64_t> steps(streams_.size(), 0);
-    std::vector<std::thread> threads;
-    for (size_t i = 0; i < streams_.size(); ++i) {
-      threads.emplace_back([&, i] { steps[i] = streams_[i]->Run(seconds); });
+  void Requests(const v1::ResetResponse& first, v1::StepRequest* step_request,
+                v1::ResetRequest* reset) const {
+    const std::string& ids = first.columns().episode_ids();
+    auto* step = step_request->mutable_columns();
+    step->set_episode_ids(ids);
+    step->set_action_dim(static_cast<uint32_t>(kGains.size()));
+    std::vector<double> actions;
+    for (int i = 0; i < n_; ++i) actions.insert(actions.end(), kGains.begin(), kGains.end());
+    step->set_actions(std::string(reinterpret_cast<const char*>(actions.data()),
+                                  actions.size() * sizeof(double)));
+    step->set_with_state(with_state_);
+    reset->mutable_columns()->set_episode_ids(ids);
+    reset->mutable_columns()->set_with_state(with_state_);
+  }
+  int64_t Read(const v1::StepResponse& step) {
+    const v1::ResultColumns& c = step.columns();
+    if (c.observations().size() != observations_.size() * sizeof(double)) {
+      Fail("Session columns Step", "observations of the wrong size");
     }
-    for (auto& t : threads) t.join();
-    int64_t total = 0;
-    for (int64_t s : steps) total += s;
-    return total;
+    std::memcpy(observations_.data(), c.observations().data(), c.observations().size());
+    std::memcpy(rewards_.data(), c.rewards().data(), c.rewards().size());
+    std::memcpy(done_.data(), c.terminated().data(), c.terminated().size());
+    return c.rows();
   }
 
  private:
-  class Stream {
-   public:
-    Stream(v1::EnvService::Stub& stub, int n, bool with_state)
-        : arena_(ArenaOptions()), observations_(n * 3), rewards_(n), done_(n) {
-      stream_ = stub.Session(&ctx_);
-      v1::SessionRequest req;
-      req.set_request_id(++rid_);
-      auto* reset = req.mutable_reset()->mutable_columns();
-      reset->set_episode_ids(std::string(n * sizeof(uint64_t), '\0'));
-      v1::SessionResponse resp;
-      if (!stream_->Write(req) || !stream_->Read(&resp) || !resp.has_reset()) {
-        Fail("Session columns Reset", resp.error().message());
-      }
-      const std::string& ids = resp.reset().columns().episode_ids();
-      auto* step = step_.mutable_step()->mutable_columns();
-      step->set_episode_ids(ids);
-      step->set_action_dim(static_cast<uint32_t>(kGains.size()));
-      std::vector<double> actions;
-      for (int i = 0; i < n; ++i) actions.insert(actions.end(), kGains.begin(), kGains.end());
-      step->set_actions(std::string(reinterpret_cast<const char*>(actions.data()),
-                                    actions.size() * sizeof(double)));
-      step->set_with_state(with_state);
-      reset_.mutable_reset()->mutable_columns()->set_episode_ids(ids);
-      reset_.mutable_reset()->mutable_columns()->set_with_state(with_state);
-    }
-    int64_t Run(double seconds) {
-      int64_t steps = 0;
-      const auto end = Deadline(seconds);
-      while (Clock::now() < end) {
-        if (++k_ > kEpisodeSteps) {
-          k_ = 1;
-          reset_.set_request_id(++rid_);
-          Exchange(reset_);
-        }
-        step_.set_request_id(++rid_);
-        const v1::SessionResponse* r = Exchange(step_);
-        if (!r->has_step()) Fail("Session columns Step", r->error().message());
-        const v1::ResultColumns& c = r->step().columns();
-        if (c.observations().size() != observations_.size() * sizeof(double)) {
-          Fail("Session columns Step", "observations of the wrong size");
-        }
-        std::memcpy(observations_.data(), c.observations().data(), c.observations().size());
-        std::memcpy(rewards_.data(), c.rewards().data(), c.rewards().size());
-        std::memcpy(done_.data(), c.terminated().data(), c.terminated().size());
-        steps += c.rows();
-      }
-      return steps;
-    }
-    void End() {
-      stream_->WritesDone();
-      v1::SessionResponse extra;
-      while (stream_->Read(&extra)) {
-      }
-      stream_->Finish().IgnoreError();
-    }
-
-   private:
-    static google::protobuf::ArenaOptions ArenaOptions() {
-      google::protobuf::ArenaOptions o;
-      o.start_block_size = 16 << 10;
-      o.max_block_size = 1 << 20;
-      return o;
-    }
-    const v1::SessionResponse* Exchange(const v1::SessionRequest& request) {
-      arena_.Reset();
-      auto* r = google::protobuf::Arena::CreateMessage<v1::SessionResponse>(&arena_);
-      if (!stream_->Write(request) || !stream_->Read(r)) Fail("Session", "stream broken");
-      return r;
-    }
-
-    grpc::ClientContext ctx_;
-    std::unique_ptr<grpc::ClientReaderWriter<v1::SessionRequest, v1::SessionResponse>> stream_;
-    google::protobuf::Arena arena_;
-    v1::SessionRequest step_, reset_;
-    std::vector<double> observations_, rewards_;
-    std::vector<uint8_t> done_;
-    uint64_t rid_ = 0;
-    int k_ = 0;
-  };
-  std::vector<std::unique_ptr<Stream>> streams_;
+  int n_;
+  bool with_state_;
+  std::vector<double> observations_, rewards_;
+  std::vector<uint8_t> done_;
 };
 
 }  // namespace
@@ -553,17 +524,18 @@ int main(int argc, char** argv) {
   }
   for (auto [streams, n] : std::vector<std::pair<int, int>>{{1, 1}, {1, 256}, {1, 4096},
                                                              {2, 2048}, {2, 4096}}) {
-    const std::string name = "Session " + std::to_string(streams) +
-                             (streams > 1 ? " streams x " : " stream x ") + std::to_string(n);
-    if (wanted(name)) cases.push_back(std::make_unique<SessionBatch>(*stub, streams, n));
+    const std::string name = SessionName(ItemForm::kName, streams, n);
+    if (wanted(name)) {
+      cases.push_back(std::make_unique<SessionCase<ItemForm>>(name, *stub, streams, n));
+    }
   }
   for (auto [streams, n, with_state] : std::vector<std::tuple<int, int, bool>>{
            {1, 256, true}, {1, 4096, true}, {2, 2048, true}, {2, 4096, true}, {2, 4096, false}}) {
-    const std::string name = "Session columns " + std::to_string(streams) +
-                             (streams > 1 ? " streams x " : " stream x ") + std::to_string(n) +
-                             (with_state ? "" : " (no state)");
+    const std::string name =
+        SessionName(ColumnForm::kName, streams, n, with_state ? "" : " (no state)");
     if (wanted(name)) {
-      cases.push_back(std::make_unique<SessionColumns>(*stub, streams, n, with_state));
+      cases.push_back(
+          std::make_unique<SessionCase<ColumnForm>>(name, *stub, streams, n, with_state));
     }
   }
 
