@@ -13,16 +13,18 @@ answers another client, and its memory is back under a stated bound.
 """
 import os
 import pathlib
-import re
 import resource
 import subprocess
-import threading
+import sys
 import time
 import uuid
 
 import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tests" / "support"))
+from server_output import ServerOutput  # noqa: E402 (after the path it needs)
+
 BIN_DIR = pathlib.Path(os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
 ENV_SERVER = BIN_DIR / "aeropilot-env-server"
 EVAL_SERVER = BIN_DIR / "aeropilot-eval-server"
@@ -31,7 +33,6 @@ EVAL_SERVER = BIN_DIR / "aeropilot-eval-server"
 ENV_SERVER_MEMORY = 1 << 30
 EVAL_SERVER_MEMORY = 2 << 30
 
-_LISTENING = re.compile(r"listening on (\S+):(\d+)")
 _START_TIMEOUT_S = 20.0
 _V2_ROOTS = (pathlib.Path("/sys/fs/cgroup"), pathlib.Path("/sys/fs/cgroup/unified"))
 _V1_ROOT = pathlib.Path("/sys/fs/cgroup/memory")
@@ -135,25 +136,13 @@ class LimitedServer:
         env = dict(os.environ)
         if not cgroup.usable:
             env["MALLOC_ARENA_MAX"] = "2"  # address space, not memory, is what RLIMIT_AS counts
-        self.output = []
         self.process = subprocess.Popen(
             [str(binary), "--address", "127.0.0.1:0", *args], stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True, preexec_fn=limit_child, env=env)
-        self.target = None
-        found = threading.Event()
-
-        def read_output():
-            for line in self.process.stdout:
-                self.output.append(line)
-                match = _LISTENING.search(line)
-                if match and self.target is None:
-                    self.target = f"{match.group(1)}:{match.group(2)}"
-                    found.set()
-            found.set()
-
-        self._reader = threading.Thread(target=read_output, daemon=True)
-        self._reader.start()
-        if not found.wait(_START_TIMEOUT_S) or self.target is None:
+        self._reader = ServerOutput(self.process)
+        self.output = self._reader.lines
+        self.target = self._reader.wait_listening(_START_TIMEOUT_S)
+        if self.target is None:
             self.stop()
             raise RuntimeError(f"{binary} did not print 'listening on HOST:PORT':\n" + self.log())
 

@@ -8,9 +8,8 @@ build/bin). Tests skip, saying why, only when that binary does not exist.
 import json
 import os
 import pathlib
-import re
 import subprocess
-import threading
+import sys
 import time
 
 import pytest
@@ -18,6 +17,8 @@ import pytest
 import aeropilot
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tests" / "support"))
+from server_output import ServerOutput  # noqa: E402 (after the path it needs)
 
 BIN_DIR = pathlib.Path(os.environ.get("AEROPILOT_BIN_DIR", REPO / "build" / "bin"))
 SERVER = BIN_DIR / "aeropilot-env-server"
@@ -25,7 +26,6 @@ EVAL_SERVER = BIN_DIR / "aeropilot-eval-server"
 EVALUATE = BIN_DIR / "aeropilot-evaluate"
 REFERENCE_DIR = pathlib.Path(os.environ.get("AEROPILOT_REFERENCE_DIR",
                                             REPO / "tests" / "data" / "reference"))
-_LISTENING = re.compile(r"listening on (\S+):(\d+)")
 _START_TIMEOUT_S = 20.0
 
 
@@ -33,28 +33,16 @@ class ServerProcess:
     """A running aeropilot-env-server; ``target`` is its HOST:PORT."""
 
     def __init__(self, args=()):
-        self.output = []
         self.process = subprocess.Popen(
             [str(SERVER), "--address", "127.0.0.1:0", *args],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        found = threading.Event()
-        self.target = None
-
-        def read_output():
-            for line in self.process.stdout:
-                self.output.append(line)
-                match = _LISTENING.search(line)
-                if match and self.target is None:
-                    self.target = f"{match.group(1)}:{match.group(2)}"
-                    found.set()
-            found.set()  # the process ended
-
-        self._reader = threading.Thread(target=read_output, daemon=True)
-        self._reader.start()
-        if not found.wait(_START_TIMEOUT_S) or self.target is None:
+        self._reader = ServerOutput(self.process)
+        self.output = self._reader.lines
+        self.target = self._reader.wait_listening(_START_TIMEOUT_S)
+        if self.target is None:
             self.stop()
             raise RuntimeError(f"{SERVER} did not print 'listening on HOST:PORT':\n"
-                               + "".join(self.output))
+                               + self._reader.text())
 
     def alive(self):
         return self.process.poll() is None
@@ -120,19 +108,9 @@ def eval_server():
         pytest.skip(f"{EVAL_SERVER} not built (set AEROPILOT_BIN_DIR to the directory holding it)")
     proc = subprocess.Popen([str(EVAL_SERVER), "--address", "127.0.0.1:0"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    found, target, output = threading.Event(), [], []
-
-    def read():
-        for line in proc.stdout:
-            output.append(line)
-            m = _LISTENING.search(line)
-            if m and not target:
-                target.append(f"{m.group(1)}:{m.group(2)}")
-                found.set()
-        found.set()
-
-    threading.Thread(target=read, daemon=True).start()
-    assert found.wait(20) and target, "eval server did not start:\n" + "".join(output)
-    yield target[0]
+    output = ServerOutput(proc)
+    target = output.wait_listening(_START_TIMEOUT_S)
+    assert target, "eval server did not start:\n" + output.text()
+    yield target
     proc.terminate()
-    assert proc.wait(timeout=15) == 0, "eval server did not exit cleanly:\n" + "".join(output)
+    assert proc.wait(timeout=15) == 0, "eval server did not exit cleanly:\n" + output.text()
