@@ -11,6 +11,7 @@
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -25,6 +26,8 @@
 namespace aeropilot::rpc {
 namespace {
 
+constexpr const char* kUnixScheme = "unix:";
+
 int64_t NowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
@@ -34,6 +37,13 @@ int64_t NowNs() {
 uint64_t InodeOf(int fd) {
   struct stat st;
   if (fstat(fd, &st) != 0 || !S_ISSOCK(st.st_mode)) return 0;
+  return st.st_ino;
+}
+
+// The inode of the socket file at `path` (0 if there is none).
+uint64_t InodeOfPath(const std::string& path) {
+  struct stat st;
+  if (lstat(path.c_str(), &st) != 0 || !S_ISSOCK(st.st_mode)) return 0;
   return st.st_ino;
 }
 
@@ -85,6 +95,49 @@ int ListenOn(const addrinfo* ai, int port) {
   return fd;
 }
 
+// The path of "unix:PATH" or "unix:///ABSOLUTE-PATH" (gRPC's spellings).
+std::string UnixPath(const std::string& address) {
+  std::string path = address.substr(std::strlen(kUnixScheme));
+  if (path.rfind("//", 0) == 0) path.erase(0, 2);
+  return path;
+}
+
+// A listening Unix domain socket at `path` (a stale socket file there, which
+// no server answers on, is replaced).
+absl::StatusOr<int> ListenOnUnix(const std::string& address, const std::string& path) {
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (path.empty() || path.size() >= sizeof addr.sun_path) {
+    return absl::InvalidArgumentError("--address: '" + address + "': a unix: path has 1 to " +
+                                      std::to_string(sizeof addr.sun_path - 1) + " bytes");
+  }
+  std::memcpy(addr.sun_path, path.data(), path.size());
+  const auto cannot = [&](const std::string& why) {
+    return absl::UnavailableError("cannot listen on " + address + ": " + why);
+  };
+  const auto* sa = reinterpret_cast<const sockaddr*>(&addr);
+  struct stat st;
+  if (lstat(path.c_str(), &st) == 0) {
+    if (!S_ISSOCK(st.st_mode)) return cannot("the path exists and is not a socket");
+    const int probe = socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+    const int error = probe < 0 ? errno : connect(probe, sa, sizeof addr) == 0 ? 0 : errno;
+    if (probe >= 0) close(probe);
+    if (error != ECONNREFUSED) {
+      return cannot(error == 0 || error == EAGAIN ? "a server is listening on it"
+                                                  : std::strerror(error));
+    }
+    unlink(path.c_str());  // left by a server that is gone
+  }
+  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd < 0) return cannot(std::strerror(errno));
+  if (bind(fd, sa, sizeof addr) != 0 || listen(fd, SOMAXCONN) != 0) {
+    const int saved = errno;
+    close(fd);
+    return cannot(std::strerror(saved));
+  }
+  return fd;
+}
+
 int BoundPort(int fd) {
   sockaddr_storage addr{};
   socklen_t len = sizeof addr;
@@ -95,12 +148,32 @@ int BoundPort(int fd) {
 
 }  // namespace
 
+bool IsUnixSocketAddress(const std::string& address) {
+  return address.rfind(kUnixScheme, 0) == 0;
+}
+
 absl::StatusOr<std::unique_ptr<Listener>> Listener::Bind(
     const std::string& address, const ServerLimits& limits,
     std::shared_ptr<grpc::ServerCredentials> credentials, grpc::ServerBuilder& builder) {
+  const auto listener = [&](std::vector<int> sockets, int port, std::string bound,
+                            std::string unix_path) {
+    auto acceptor = builder.experimental().AddExternalConnectionAcceptor(
+        grpc::ServerBuilder::experimental_type::ExternalConnectionType::FROM_FD,
+        std::move(credentials));
+    return std::unique_ptr<Listener>(new Listener(std::move(sockets), port, std::move(bound),
+                                                  std::move(unix_path), limits,
+                                                  std::move(acceptor)));
+  };
+  if (IsUnixSocketAddress(address)) {
+    const std::string path = UnixPath(address);
+    absl::StatusOr<int> fd = ListenOnUnix(address, path);
+    if (!fd.ok()) return fd.status();
+    return listener({*fd}, 0, kUnixScheme + path, path);
+  }
   std::string host, port_text;
   if (!SplitHostPort(address, &host, &port_text)) {
-    return absl::InvalidArgumentError("--address: '" + address + "' is not HOST:PORT");
+    return absl::InvalidArgumentError("--address: '" + address +
+                                      "' is not HOST:PORT or unix:PATH");
   }
   addrinfo hints{};
   hints.ai_family = AF_UNSPEC;
@@ -128,18 +201,23 @@ absl::StatusOr<std::unique_ptr<Listener>> Listener::Bind(
     return absl::UnavailableError("cannot listen on " + address + " (" + error +
                                   ": port already in use, or not an address of this host)");
   }
-  auto acceptor = builder.experimental().AddExternalConnectionAcceptor(
-      grpc::ServerBuilder::experimental_type::ExternalConnectionType::FROM_FD,
-      std::move(credentials));
-  return std::unique_ptr<Listener>(new Listener(std::move(sockets), port, limits,
-                                                std::move(acceptor)));
+  // The host as written (brackets kept), with the bound port.
+  std::string bound = address.substr(0, address.rfind(':')) + ":" + std::to_string(port);
+  return listener(std::move(sockets), port, std::move(bound), "");
 }
 
-Listener::Listener(std::vector<int> sockets, int port, const ServerLimits& limits,
+Listener::Listener(std::vector<int> sockets, int port, std::string address, std::string unix_path,
+                   const ServerLimits& limits,
                    std::unique_ptr<grpc::experimental::ExternalConnectionAcceptor> acceptor)
-    : sockets_(std::move(sockets)), port_(port), limits_(limits), acceptor_(std::move(acceptor)) {
+    : sockets_(std::move(sockets)),
+      port_(port),
+      address_(std::move(address)),
+      unix_path_(std::move(unix_path)),
+      limits_(limits),
+      acceptor_(std::move(acceptor)) {
   wake_fd_ = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   reserve_fd_ = open("/dev/null", O_RDONLY | O_CLOEXEC);
+  unix_inode_ = unix_path_.empty() ? 0 : InodeOfPath(unix_path_);
 }
 
 Listener::~Listener() {
@@ -173,6 +251,9 @@ void Listener::Stop() {
     (void)!write(wake_fd_, &one, sizeof one);
     thread_.join();
   }
+  // New clients then fail at once (no such file) rather than wait on a
+  // queue nobody accepts from; a file another server made since is kept.
+  if (unix_inode_ != 0 && InodeOfPath(unix_path_) == unix_inode_) unlink(unix_path_.c_str());
 }
 
 Listener::Counts Listener::counts() const {
@@ -235,8 +316,10 @@ void Listener::AcceptFrom(int socket) {
       }
       continue;
     }
-    const int one = 1;
-    setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    if (unix_path_.empty()) {
+      const int one = 1;
+      setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    }
     const uint64_t inode = InodeOf(fd);
     // A descriptor number seen again belongs to a connection that ended.
     auto same = std::find_if(open_.begin(), open_.end(), [&](auto& e) { return e.first == fd; });

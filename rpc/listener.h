@@ -17,8 +17,11 @@
 //
 // A connection's end is seen by the socket's inode no longer being behind its
 // descriptor (gRPC closes it), checked when the count reaches the cap.
-// TCP addresses only: "unix:" paths are not listened on (the env server never
-// took them; the eval server did through gRPC's listener before this class).
+//
+// Addresses: HOST:PORT (TCP) or unix:PATH / unix:///ABSOLUTE-PATH (a Unix
+// domain socket, under the same limits). A socket file left by a server that
+// is gone (connect() refused) is replaced; one a live server answers on is
+// not. Stop() removes the socket file this listener made.
 #pragma once
 
 #include <atomic>
@@ -35,12 +38,18 @@
 
 namespace aeropilot::rpc {
 
+// True for "unix:PATH" (and "unix:///PATH"): an address Listener serves as a
+// Unix domain socket.
+bool IsUnixSocketAddress(const std::string& address);
+
 class Listener {
  public:
   // Binds and listens on every address of HOST:PORT (HOST a name, an IPv4
-  // address or [IPv6]; port 0 picks a free port, the same on all), and
-  // registers an acceptor with `builder` for `credentials`. UNAVAILABLE
-  // "cannot listen on ..." if the address cannot be bound.
+  // address or [IPv6]; port 0 picks a free port, the same on all), or on the
+  // path of unix:PATH, and registers an acceptor with `builder` for
+  // `credentials`. INVALID_ARGUMENT if the address has neither form (or the
+  // path is too long), UNAVAILABLE "cannot listen on ..." if it cannot be
+  // bound.
   static absl::StatusOr<std::unique_ptr<Listener>> Bind(
       const std::string& address, const ServerLimits& limits,
       std::shared_ptr<grpc::ServerCredentials> credentials, grpc::ServerBuilder& builder);
@@ -49,7 +58,10 @@ class Listener {
   Listener(const Listener&) = delete;
   Listener& operator=(const Listener&) = delete;
 
-  int port() const { return port_; }
+  int port() const { return port_; }  // 0 for a unix: address
+  // The address listened on, as clients dial it: HOST:PORT with the bound
+  // port ("127.0.0.1:41377"), or unix:PATH.
+  const std::string& address() const { return address_; }
 
   // Starts accepting; call after the server is built and started.
   void Start();
@@ -67,7 +79,8 @@ class Listener {
   uint32_t connection_cap() const { return cap_.load(); }
 
  private:
-  Listener(std::vector<int> sockets, int port, const ServerLimits& limits,
+  Listener(std::vector<int> sockets, int port, std::string address, std::string unix_path,
+           const ServerLimits& limits,
            std::unique_ptr<grpc::experimental::ExternalConnectionAcceptor> acceptor);
   void Run();
   void AcceptFrom(int socket);
@@ -75,6 +88,9 @@ class Listener {
 
   const std::vector<int> sockets_;
   const int port_;
+  const std::string address_;
+  const std::string unix_path_;  // "" for TCP
+  uint64_t unix_inode_ = 0;      // of the socket file made at unix_path_
   const ServerLimits limits_;
   std::unique_ptr<grpc::experimental::ExternalConnectionAcceptor> acceptor_;
   int wake_fd_ = -1;     // eventfd: Stop wakes the accept thread

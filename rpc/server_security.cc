@@ -5,6 +5,7 @@
 #include "absl/status/status.h"
 
 #include "rpc/bearer_token.h"
+#include "rpc/listener.h"
 #include "rpc/read_text_file.h"
 
 namespace aeropilot::rpc {
@@ -23,7 +24,7 @@ absl::StatusOr<std::string> ReadPem(const std::string& path, const std::string& 
 }
 
 bool IsUnixAddress(const std::string& address) {
-  return address.rfind("unix:", 0) == 0 || address.rfind("unix-abstract:", 0) == 0;
+  return IsUnixSocketAddress(address) || address.rfind("unix-abstract:", 0) == 0;
 }
 
 }  // namespace

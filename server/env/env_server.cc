@@ -48,7 +48,8 @@ absl::StatusOr<HostPort> ParseAddress(const std::string& address) {
 }
 
 absl::Status ValidateConfig(const EnvServerConfig& c) {
-  if (absl::StatusOr<HostPort> address = ParseAddress(c.address); !address.ok()) {
+  if (absl::StatusOr<HostPort> address = ParseAddress(c.address);
+      !address.ok() && !rpc::IsUnixSocketAddress(c.address)) {
     return address.status();
   }
   const auto bad = [](const char* message) { return absl::InvalidArgumentError(message); };
@@ -85,8 +86,6 @@ EnvServer::~EnvServer() {
 
 absl::Status EnvServer::Start() {
   if (absl::Status valid = ValidateConfig(config_); !valid.ok()) return valid;
-  const std::string host = ParseAddress(config_.address)->host;
-
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
       rpc::MakeServerCredentials(config_.security, config_.address);
   if (!credentials.ok()) return credentials.status();
@@ -130,7 +129,7 @@ absl::Status EnvServer::Start() {
     return absl::UnavailableError("cannot start the gRPC server on " + config_.address);
   }
   listener_->Start();
-  bound_address_ = host + ":" + std::to_string(port_);
+  bound_address_ = listener_->address();
   if (metrics_) metrics_->Register(MakeEnvCoreMetrics(core_.get()));
   SetServing(true);
   return absl::OkStatus();

@@ -59,8 +59,9 @@ class EnvServer {
   // unusable TLS files, UNAVAILABLE if an address cannot be listened on.
   absl::Status Start();
 
-  int port() const { return port_; }
-  // HOST:PORT with the port actually bound (e.g. "127.0.0.1:41377").
+  int port() const { return port_; }  // 0 on a unix: address
+  // HOST:PORT with the port actually bound (e.g. "127.0.0.1:41377"), or
+  // unix:PATH.
   const std::string& address() const { return bound_address_; }
   // IP:PORT of the /metrics endpoint with its bound port ("" without metrics).
   std::string metrics_address() const { return metrics_ ? metrics_->address() : ""; }

@@ -36,7 +36,8 @@ int main(int argc, char** argv) {
 
   CLI::App app{"aeropilot environment server (aeropilot.v1.EnvService over gRPC)"};
   app.set_config("--config", "", "TOML/INI file with any of these options (flag names as keys)");
-  app.add_option("--address", config.address, "HOST:PORT to listen on; port 0 picks a free port")
+  app.add_option("--address", config.address, "HOST:PORT to listen on (port 0 picks a free port), or unix:PATH (a Unix domain "
+                 "socket, removed on shutdown)")
       ->capture_default_str();
   app.add_option("--port", port, "Port, overriding the one in --address")
       ->check(CLI::Range(0, 65535));

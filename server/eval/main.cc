@@ -51,7 +51,8 @@ int main(int argc, char** argv) {
   transport.max_health_watches = 64;
   transport.max_unsent_bytes_per_connection = 256ull << 20;
   transport.max_unsent_bytes = 768ull << 20;
-  app.add_option("--address", address, "HOST:PORT to listen on")->capture_default_str();
+  app.add_option("--address", address, "HOST:PORT to listen on (port 0 picks a free port), or unix:PATH (a Unix "
+                 "domain socket, removed on shutdown)")->capture_default_str();
   app.add_option("--baseline-table", baseline_table, "gain table of the baseline policy (CSV)")
       ->capture_default_str();
   app.add_option("--threads-per-request", opt.threads_per_request,
@@ -172,7 +173,6 @@ int main(int argc, char** argv) {
     spdlog::error("--address: {}", std::string(listener.status().message()));
     return 1;
   }
-  const int port = (*listener)->port();
   builder.SetMaxSendMessageSize(max_message_mb * 1024 * 1024);
   builder.RegisterService(&service);
   aeropilot::rpc::ApplyServerLimits(transport, builder);
@@ -191,9 +191,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   (*listener)->Start();
-  // "listening on HOST:PORT" with the bound port (scripts and tests parse it).
-  const std::string host = address.substr(0, address.rfind(':'));
-  spdlog::info("aeropilot-eval-server listening on {}:{}, {}, baseline {}", host, port,
+  // "listening on HOST:PORT" with the bound port, or "listening on unix:PATH"
+  // (scripts and tests parse it).
+  spdlog::info("aeropilot-eval-server listening on {}, {}, baseline {}", (*listener)->address(),
                aeropilot::rpc::DescribeServerSecurity(security), baseline_table);
   // The limits in force (docs/limits.md), so an operator reads them from the log.
   const auto& cl = opt.checkpoint_limits;

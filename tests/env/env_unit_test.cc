@@ -154,6 +154,9 @@ TEST(EnvConfig, AddressesAndLimitsAreValidated) {
   c.request_threads = 0;
   EXPECT_EQ(ValidateConfig(c).message(), "request-threads: must be >= 1");
   c = {};
+  c.address = "unix:/run/aeropilot/env.sock";  // served by rpc::Listener, not HOST:PORT
+  EXPECT_TRUE(ValidateConfig(c).ok()) << ValidateConfig(c);
+  c = {};
   c.address = "nowhere";
   EnvServer server(c);
   const absl::Status refused = server.Start();

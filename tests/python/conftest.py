@@ -30,11 +30,11 @@ _START_TIMEOUT_S = 20.0
 
 
 class ServerProcess:
-    """A running aeropilot-env-server; ``target`` is its HOST:PORT."""
+    """A running aeropilot-env-server on `address`; ``target`` is its HOST:PORT (or unix:PATH)."""
 
-    def __init__(self, args=()):
+    def __init__(self, args=(), address="127.0.0.1:0"):
         self.process = subprocess.Popen(
-            [str(SERVER), "--address", "127.0.0.1:0", *args],
+            [str(SERVER), "--address", address, *args],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self._reader = ServerOutput(self.process)
         self.output = self._reader.lines
