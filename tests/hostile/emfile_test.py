@@ -84,10 +84,10 @@ def test_listener_recovers_after_descriptors_run_out(binary, memory, reserve):
         assert wait_for(lambda: closed_by_server() >= FLOOD - NOFILE, timeout=15), server.describe()
         assert server.alive(), server.describe()
         assert check_health(before), "a connection made before the flood stopped being served"
-        if reserve == 0:
-            assert "Too many open files" in server.log(), server.log()[-2000:]
-        else:
-            assert "refusing new ones" in server.log(), server.log()[-2000:]
+        # The listener closes a refused connection before it logs the refusal,
+        # so a client can see the close first: wait for the line.
+        expected = "Too many open files" if reserve == 0 else "refusing new ones"
+        assert wait_for(lambda: expected in server.log(), timeout=10), server.log()[-2000:]
         for s in flood:
             s.close()
         # A new client connects and is served again.
