@@ -21,7 +21,7 @@ ReplayBuffer FilledReplay(int obs, int critic_obs, int n) {
     for (auto* v : {&o, &o2}) for (auto& x : *v) x = g(rng);
     for (auto* v : {&c, &c2}) for (auto& x : *v) x = g(rng);
     for (auto& x : a) x = std::tanh(g(rng));
-    replay.Add(o.data(), c.data(), a.data(), -std::abs(g(rng)), o2.data(), c2.data(), i % 200 == 199);
+    replay.Add(o.data(), c.data(), a.data(), -std::abs(g(rng)), 0.99f, o2.data(), c2.data(), i % 200 == 199);
   }
   return replay;
 }

@@ -3,6 +3,7 @@ add_library(aeropilot_ddpg
   ddpg/ou_noise.cc
   ddpg/exploration_noise.cc
   ddpg/replay_buffer.cc
+  ddpg/learning_rate_schedule.cc
   ddpg/agent.cc
   ddpg/config.cc)
 target_link_libraries(aeropilot_ddpg PUBLIC aeropilot_nn yaml-cpp absl::status absl::statusor)

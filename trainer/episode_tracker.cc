@@ -11,6 +11,8 @@ void EpisodeTracker::Start(const EpisodeStart& start, std::span<const double> ob
   ret_ = 0.0;
   steps_ = 0;
   since_decision_ = 0;
+  window_.resize(options_->n_step);
+  window_oldest_ = window_size_ = 0;
   action_sum_.assign(options_->action_size, 0.0);
   obs_n_.resize(options_->normaliser.size());
   critic_.resize(options_->critic_observation_size);
@@ -36,6 +38,22 @@ void EpisodeTracker::Decide(std::span<const float> u) {
   u_.assign(u.begin(), u.end());
 }
 
+Transition EpisodeTracker::FromWindow(int k, bool done) const {
+  // The discounts are powers of gamma (not running products), so one
+  // decision's bootstrap factor is exactly gamma^action_repeat.
+  double reward = 0.0;
+  int steps = 0;
+  for (int j = k; j < window_size_; ++j) {
+    const HeldDecision& d = window_[(window_oldest_ + j) % options_->n_step];
+    reward += std::pow(options_->gamma, steps) * d.reward;
+    steps += d.steps;
+  }
+  const HeldDecision& first = window_[(window_oldest_ + k) % options_->n_step];
+  return Transition{first.observation, first.critic_observation, first.u,
+                    static_cast<float>(reward), static_cast<float>(std::pow(options_->gamma, steps)),
+                    obs_n_, critic_, done};
+}
+
 void EpisodeTracker::Sent(std::span<const double> action) {
   for (size_t i = 0; i < action.size(); ++i) action_sum_[i] += action[i];
 }
@@ -48,12 +66,27 @@ StepOutcome EpisodeTracker::Step(const StepView& step) {
   decision_discount_ *= options_->gamma;
   const bool diverged = step.terminated;
   const bool truncated = !diverged && step.truncated;
+  const bool ended = diverged || truncated;
   StepOutcome out;
-  if (++since_decision_ >= options_->action_repeat || diverged || truncated) {
-    out.transition = Transition{decision_obs_, decision_critic_, u_,
-                                static_cast<float>(decision_reward_), obs_n_, critic_,
-                                diverged || (truncated && !options_->bootstrap_on_truncation)};
+  if (++since_decision_ >= options_->action_repeat || ended) {
+    HeldDecision& held = window_[(window_oldest_ + window_size_) % options_->n_step];
+    held.observation = decision_obs_;
+    held.critic_observation = decision_critic_;
+    held.u = u_;
+    held.reward = decision_reward_;
+    held.steps = since_decision_;
+    ++window_size_;
     since_decision_ = 0;
+    if (ended) {
+      // Every decision still held ends here: a shorter window.
+      const bool done = diverged || !options_->bootstrap_on_truncation;
+      for (int k = 0; k < window_size_; ++k) out.transitions.push_back(FromWindow(k, done));
+      window_size_ = 0;
+    } else if (window_size_ == options_->n_step) {
+      out.transitions.push_back(FromWindow(0, false));
+      window_oldest_ = (window_oldest_ + 1) % options_->n_step;
+      --window_size_;
+    }
   }
   if (diverged || truncated) {
     FinishedEpisode f{start_, ret_, steps_, diverged, {}};

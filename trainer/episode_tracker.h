@@ -1,7 +1,11 @@
 // One episode in flight, seen from the learner: turns the env server's step
-// results into replay transitions (one per decision, spanning the
-// action_repeat control steps the decision is held, with the discounted sum
-// of their rewards) and, at the end, a finished-episode record. Pure: no
+// results into replay transitions and, at the end, a finished-episode
+// record. A transition starts at a decision and spans n_step decisions (each
+// held for action_repeat control steps), or fewer where the episode ends
+// first; its reward is the discounted sum of the rewards of the control steps
+// it spans, and it bootstraps from its last observation with gamma to the
+// number of those steps, unless the episode diverged there (terminal) or hit
+// its time limit without bootstrap_on_truncation. Pure: no
 // gRPC, no clock; the server's reward, terminated and truncated are taken
 // as they are (the episode's outcome is the sim's, set by the episode
 // options).
@@ -22,6 +26,7 @@ struct TrackerOptions {
   int action_size = 0;
   int critic_observation_size = 0;
   int action_repeat = 1;
+  int n_step = 1;       // decisions a transition spans
   double gamma = 0.99;  // per control step
   bool bootstrap_on_truncation = true;
 };
@@ -45,7 +50,8 @@ struct StepView {
 // A replay transition; the spans point into the tracker, valid until its next call.
 struct Transition {
   std::span<const float> observation, critic_observation, action;
-  float reward = 0.0f;  // discounted sum over the decision's control steps
+  float reward = 0.0f;    // discounted sum over the control steps it spans
+  float discount = 0.0f;  // gamma to the number of those steps: the bootstrap's factor
   std::span<const float> next_observation, next_critic_observation;
   bool done = false;  // no bootstrap from the next observation
 };
@@ -59,7 +65,9 @@ struct FinishedEpisode {
 };
 
 struct StepOutcome {
-  std::optional<Transition> transition;
+  // Oldest first: none while a window fills, one per completed decision
+  // after that, the whole window (up to n_step) when the episode ends.
+  std::vector<Transition> transitions;
   std::optional<FinishedEpisode> finished;
 };
 
@@ -84,6 +92,15 @@ class EpisodeTracker {
 
  private:
   void Observe(std::span<const double> observation, std::span<const float> features);
+  // The transition from the window's k-th oldest decision to the current observation.
+  Transition FromWindow(int k, bool done) const;
+
+  // A completed decision whose transition waits for the decisions after it.
+  struct HeldDecision {
+    std::vector<float> observation, critic_observation, u;
+    double reward = 0.0;  // discounted over its own control steps
+    int steps = 0;
+  };
 
   const TrackerOptions* options_ = nullptr;
   EpisodeStart start_;
@@ -91,6 +108,8 @@ class EpisodeTracker {
   std::vector<float> decision_obs_, decision_critic_;
   double decision_reward_ = 0.0, decision_discount_ = 1.0;
   int since_decision_ = 0;
+  std::vector<HeldDecision> window_;  // a ring of n_step entries
+  int window_oldest_ = 0, window_size_ = 0;
   std::vector<double> action_sum_;
   double ret_ = 0.0;
   int steps_ = 0;

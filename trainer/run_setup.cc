@@ -1,5 +1,6 @@
 #include "trainer/run_setup.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -159,8 +160,11 @@ absl::StatusOr<RunSetup> ResolveRunSetup(const ddpg::TrainerConfig& c, const v1:
   s.agent.obs_size = s.observation_size;
   s.agent.action_size = s.action_size;
   s.agent.critic_obs_size = s.critic_observation_size;
-  // One transition spans action_repeat control steps.
-  s.agent.gamma = std::pow(c.agent.gamma, c.action_repeat);
+  // The learning rates move over the updates the run will make: one per
+  // control step (times updates_per_step) once the warm-up's steps are in.
+  const double planned_steps = static_cast<double>(c.episodes) * s.max_steps - static_cast<double>(c.warmup_steps);
+  s.agent.learning_rate_schedule.horizon_updates =
+      static_cast<int64_t>(std::max(0.0, planned_steps) * c.updates_per_step);
   if (!c.initial_gains.empty()) {
     s.agent.initial_u.clear();
     for (int i = 0; i < s.action_size; ++i) s.agent.initial_u.push_back(s.action_map.Unmap(i, c.initial_gains[i]));

@@ -34,7 +34,7 @@ struct RunSetup {
   int max_steps = 0;  // env.max_steps, or the server's episode length
   nn::ObservationNormaliser normaliser;
   nn::ActionMap action_map;
-  ddpg::AgentOptions agent;               // sizes set; gamma per decision (gamma^action_repeat)
+  ddpg::AgentOptions agent;               // sizes and the learning-rate schedule's horizon set
   v1::EpisodeOptions episode_options;     // every reset's options except the seed
   std::optional<GainTable> pretrain;      // network.pretrain_table, read and mapped
 };

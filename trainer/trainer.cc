@@ -106,8 +106,8 @@ class Run {
                 setup_.observation_size, setup_.critic_observation_size, setup_.action_size),
         replay_rng_(util::Mix64(c.seed ^ 0x5eed)),
         tracker_options_{setup_.normaliser,  c.critic_observation == ddpg::CriticObservation::kFullState,
-                         setup_.action_size, setup_.critic_observation_size, c.action_repeat, c.agent.gamma,
-                         c.bootstrap_on_truncation},
+                         setup_.action_size, setup_.critic_observation_size, c.action_repeat, c.n_step,
+                         c.gamma,            c.bootstrap_on_truncation},
         episodes_(fleet_->slot_count(), EpisodeTracker(&tracker_options_)),
         noise_(fleet_->slot_count()),
         starts_(fleet_->slot_count()) {}
@@ -359,9 +359,9 @@ absl::StatusOr<bool> Run::Observe(int slot, const v1::EpisodeResult& r, int64_t*
                             r.reward(), r.terminated(), r.truncated()});
   ++progress_.env_steps;
   ++*added;
-  if (const auto& t = out.transition)
-    replay_.Add(t->observation.data(), t->critic_observation.data(), t->action.data(), t->reward,
-                t->next_observation.data(), t->next_critic_observation.data(), t->done);
+  for (const Transition& t : out.transitions)
+    replay_.Add(t.observation.data(), t.critic_observation.data(), t.action.data(), t.reward, t.discount,
+                t.next_observation.data(), t.next_critic_observation.data(), t.done);
   if (!out.finished) return false;
   if (absl::Status s = Finish(*out.finished); !s.ok()) return s;
   return true;

@@ -1,6 +1,7 @@
 aeropilot_test(trainer_exploration_noise_test SOURCES exploration_noise_test.cc LIBS aeropilot_ddpg)
 aeropilot_test(trainer_replay_buffer_test SOURCES replay_buffer_test.cc LIBS aeropilot_ddpg)
 aeropilot_test(trainer_agent_test SOURCES agent_test.cc LIBS aeropilot_ddpg)
+aeropilot_test(trainer_learning_rate_schedule_test SOURCES learning_rate_schedule_test.cc LIBS aeropilot_ddpg)
 aeropilot_test(trainer_gain_table_test SOURCES gain_table_test.cc LIBS aeropilot_trainer)
 aeropilot_test(trainer_config_test SOURCES config_test.cc LIBS aeropilot_trainer)
 aeropilot_test(trainer_episode_tracker_test SOURCES episode_tracker_test.cc LIBS aeropilot_trainer)

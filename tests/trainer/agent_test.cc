@@ -1,5 +1,7 @@
 // The agent learns where the answer is known: a one-step bandit whose best
 // action depends on the observation.
+#include <algorithm>
+
 #include <gtest/gtest.h>
 
 #include "trainer/ddpg/agent.h"
@@ -23,7 +25,7 @@ void TrainBandit(const AgentOptions& o, double* error_before, double* error_afte
   Batch batch;
   for (int i = 0; i < 6000; ++i) {
     const float s = obs(rng), a = act(rng), r = -(a - 0.5f * s) * (a - 0.5f * s);
-    replay.Add(&s, &s, &a, r, &s, &s, true);
+    replay.Add(&s, &s, &a, r, 0.0f, &s, &s, true);
     if (replay.size() >= 64) {
       replay.Sample(64, rng, &batch);
       agent.Update(batch);
@@ -36,7 +38,6 @@ TEST(Agent, DdpgLearnsAStateDependentOptimum) {
   AgentOptions o;
   o.obs_size = o.critic_obs_size = o.action_size = 1;
   o.actor_hidden = o.critic_hidden = {32, 32};
-  o.gamma = 0.0;
   o.tau = 0.01;
   double before, after;
   TrainBandit(o, &before, &after);
@@ -48,7 +49,6 @@ TEST(Agent, Td3OptionsLearnItToo) {
   AgentOptions o;
   o.obs_size = o.critic_obs_size = o.action_size = 1;
   o.actor_hidden = o.critic_hidden = {32, 32};
-  o.gamma = 0.0;
   o.tau = 0.01;
   o.twin_critics = true;
   o.target_noise = 0.1;
@@ -114,7 +114,7 @@ TEST(Agent, CriticWarmupLeavesTheActorAlone) {
   ReplayBuffer replay(100, 1, 1, 1);
   for (int i = 0; i < 100; ++i) {
     const float s = 0.01f * i, a = -s, r = s;
-    replay.Add(&s, &s, &a, r, &s, &s, false);
+    replay.Add(&s, &s, &a, r, 0.9f, &s, &s, false);
   }
   std::mt19937_64 rng(1);
   Batch batch;
@@ -128,6 +128,67 @@ TEST(Agent, CriticWarmupLeavesTheActorAlone) {
   EXPECT_FALSE(agent.actor().params().weights[0].isApprox(w0));
 }
 
+// Sum over every weight and bias of |after - before|.
+double Moved(const nn::Parameters& before, const nn::Parameters& after) {
+  double sum = 0.0;
+  for (size_t l = 0; l < before.weights.size(); ++l) {
+    sum += static_cast<double>((after.weights[l] - before.weights[l]).cwiseAbs().sum());
+    sum += static_cast<double>((after.biases[l] - before.biases[l]).cwiseAbs().sum());
+  }
+  return sum;
+}
+
+// One batch of random transitions of the default sizes.
+Batch RandomBatch() {
+  ReplayBuffer replay(64, 3, 3, 4);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<float> d(-1, 1);
+  for (int i = 0; i < 64; ++i) {
+    const float s[3] = {d(rng), d(rng), d(rng)}, s2[3] = {d(rng), d(rng), d(rng)};
+    const float u[4] = {d(rng), d(rng), d(rng), d(rng)};
+    replay.Add(s, s, u, d(rng), 0.9f, s2, s2, false);
+  }
+  Batch batch;
+  replay.Sample(64, rng, &batch);
+  return batch;
+}
+
+// The schedule reaches the optimisers: two agents alike but for a linear
+// schedule (to 0.1 over 2 updates) make the same first update (fraction 1,
+// Adam's first step moving every weight by about the rate) and, from the same
+// state and batch, second updates whose parameter deltas differ by the
+// scheduled fraction 1 - 0.9 / 2 = 0.55 (Adam's delta is the rate times a
+// direction that both agents share).
+TEST(Agent, UpdatesUseTheScheduledLearningRates) {
+  const Batch batch = RandomBatch();
+  for (const bool critic : {true, false}) {
+    SCOPED_TRACE(critic ? "critic" : "actor");
+    AgentOptions o;
+    o.actor_adam.learning_rate = 1e-3;
+    // For the actor's deltas the critic must not learn, or the actor's
+    // second gradient would differ between the agents.
+    o.critic_adam.learning_rate = critic ? 2e-3 : 0.0;
+    const double lr = critic ? o.critic_adam.learning_rate : o.actor_adam.learning_rate;
+    AgentOptions scheduled = o;
+    scheduled.learning_rate_schedule = {LearningRateScheduleKind::kLinear, 0.1, 2};
+    Agent constant_agent(o, 11), scheduled_agent(scheduled, 11);
+    auto params = [&](const Agent& a) { return critic ? a.critic(0).params() : a.actor().params(); };
+    const nn::Parameters start = params(scheduled_agent);
+    constant_agent.Update(batch);
+    scheduled_agent.Update(batch);
+    const nn::Parameters first = params(scheduled_agent);
+    EXPECT_EQ(Moved(params(constant_agent), first), 0.0);  // the same first step
+    double largest = 0.0;
+    for (size_t l = 0; l < start.weights.size(); ++l)
+      largest = std::max<double>(largest, (first.weights[l] - start.weights[l]).cwiseAbs().maxCoeff());
+    EXPECT_NEAR(largest, lr, 1e-3 * lr);
+    constant_agent.Update(batch);
+    scheduled_agent.Update(batch);
+    const double ratio = Moved(first, params(scheduled_agent)) / Moved(first, params(constant_agent));
+    EXPECT_NEAR(ratio, 0.55, 1e-3);
+  }
+}
+
 TEST(Agent, ArchiveRoundTripRestoresEverything) {
   AgentOptions o;
   o.twin_critics = true;
@@ -136,7 +197,7 @@ TEST(Agent, ArchiveRoundTripRestoresEverything) {
   std::mt19937_64 rng(1);
   for (int i = 0; i < 100; ++i) {
     const float s[3] = {0.1f * i, 0, 1}, u[4] = {0, 0.1f, 0.2f, 0.3f};
-    replay.Add(s, s, u, -1.0f, s, s, false);
+    replay.Add(s, s, u, -1.0f, 0.9f, s, s, false);
   }
   Batch batch;
   for (int i = 0; i < 5; ++i) {

@@ -30,7 +30,7 @@ TEST(Config, PaperFileHoldsTheTables) {
   EXPECT_DOUBLE_EQ(c.agent.critic_adam.learning_rate, 1e-3);
   EXPECT_DOUBLE_EQ(c.agent.critic_adam.l2, 6e-3);
   EXPECT_DOUBLE_EQ(c.agent.actor_adam.grad_clip_norm, 1.0);
-  EXPECT_DOUBLE_EQ(c.agent.gamma, 0.99);
+  EXPECT_DOUBLE_EQ(c.gamma, 0.99);
   EXPECT_DOUBLE_EQ(c.agent.tau, 1e-3);
   EXPECT_DOUBLE_EQ(c.noise.theta, 0.15);
   EXPECT_EQ(c.noise.sigma, std::vector<double>{0.1});
@@ -75,6 +75,28 @@ TEST(Config, VariantsDifferWhereTheyShould) {
   EXPECT_LT(def.action_map_custom[3].high, 0.0);
 }
 
+// The schedule and n-step options: off by default (the shipped recipes'
+// numbers do not move), set by --set, and kept in the saved config.
+TEST(Config, LearningRateScheduleAndNStepAreAgentOptions) {
+  const TrainerConfig def = Load("aeropilot.yaml");
+  EXPECT_EQ(def.agent.learning_rate_schedule.kind, LearningRateScheduleKind::kConstant);
+  EXPECT_EQ(def.n_step, 1);
+  YAML::Node root = LoadConfigFile(ConfigDir() + "/aeropilot.yaml").value();
+  ASSERT_TRUE(SetConfigValue(root, "agent.learning_rate_schedule", "cosine").ok());
+  ASSERT_TRUE(SetConfigValue(root, "agent.learning_rate_final_fraction", "0.25").ok());
+  ASSERT_TRUE(SetConfigValue(root, "agent.n_step", "3").ok());
+  const TrainerConfig c = ParseConfig(root).value();
+  EXPECT_EQ(c.agent.learning_rate_schedule.kind, LearningRateScheduleKind::kCosine);
+  EXPECT_DOUBLE_EQ(c.agent.learning_rate_schedule.final_fraction, 0.25);
+  EXPECT_EQ(c.n_step, 3);
+  const TrainerConfig again = ParseConfig(YAML::Load(ConfigToYaml(c))).value();
+  EXPECT_EQ(again.agent.learning_rate_schedule.kind, LearningRateScheduleKind::kCosine);
+  EXPECT_DOUBLE_EQ(again.agent.learning_rate_schedule.final_fraction, 0.25);
+  EXPECT_EQ(again.n_step, 3);
+  ASSERT_TRUE(SetConfigValue(root, "agent.learning_rate_schedule", "linear").ok());
+  EXPECT_EQ(ParseConfig(root)->agent.learning_rate_schedule.kind, LearningRateScheduleKind::kLinear);
+}
+
 TEST(Config, FlagsOverrideTheFileByPath) {
   CLI::App app;
   trainer::ConfigOverrides overrides;
@@ -88,7 +110,7 @@ TEST(Config, FlagsOverrideTheFileByPath) {
   const TrainerConfig c = ParseConfig(root).value();
   EXPECT_EQ(c.episodes, 7);
   EXPECT_EQ(c.seed, 99u);
-  EXPECT_DOUBLE_EQ(c.agent.gamma, 0.9);
+  EXPECT_DOUBLE_EQ(c.gamma, 0.9);
   EXPECT_EQ(c.noise.sigma, (std::vector<double>{0.01, 0.02, 0.03, 0.04}));
   EXPECT_EQ(c.env.reward, RewardVariant::kUnshaped);
   EXPECT_DOUBLE_EQ(c.agent.tau, 0.02);
@@ -120,6 +142,14 @@ TEST(Config, BadEntriesNameTheirField) {
   // Option values are the server's to judge: the parser takes them as they are.
   EXPECT_EQ(ErrorOf("env.mach0", "12"), "no error");
   EXPECT_EQ(ErrorOf("divergence.alpha_max_deg", "500"), "no error");
+  EXPECT_EQ(ErrorOf("agent.learning_rate_schedule", "step"),
+            "agent.learning_rate_schedule: 'step' is not one of constant|linear|cosine");
+  EXPECT_EQ(ErrorOf("agent.learning_rate_final_fraction", "1.5"),
+            "agent.learning_rate_final_fraction: 1.5 is outside [0, 1]");
+  EXPECT_EQ(ErrorOf("agent.learning_rate_final_fraction", "-0.1"),
+            "agent.learning_rate_final_fraction: -0.1 is outside [0, 1]");
+  EXPECT_EQ(ErrorOf("agent.n_step", "0"), "agent.n_step: 0 is outside [1, 1000]");
+  EXPECT_EQ(ErrorOf("agent.n_step", "2.5").rfind("agent.n_step: cannot read", 0), 0u);
   const absl::StatusOr<YAML::Node> missing = LoadConfigFile("/nonexistent.yaml");
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(missing.status().message().find("/nonexistent.yaml"), absl::string_view::npos);

@@ -131,7 +131,6 @@ TEST(RunSetup, SizesBoundsAndDefaultsComeFromTheServersSpec) {
   c.env.action_mode = nn::ActionMode::kFin;
   c.critic_observation = ddpg::CriticObservation::kFullState;
   c.action_repeat = 10;
-  c.agent.gamma = 0.99;
   s = ResolveRunSetup(c, *spec);
   ASSERT_TRUE(s.ok()) << s.status();
   EXPECT_EQ(s->observation_size, 6);
@@ -139,7 +138,6 @@ TEST(RunSetup, SizesBoundsAndDefaultsComeFromTheServersSpec) {
   EXPECT_EQ(s->critic_observation_size, 11);
   EXPECT_EQ(s->action_map.dims()[0].high, spec->action_fin().dims(0).high());
   EXPECT_EQ(s->normaliser.scale()[5], 100.0);  // a_ref
-  EXPECT_DOUBLE_EQ(s->agent.gamma, std::pow(0.99, 10));
   EXPECT_EQ(s->episode_options.action_mode(), v1::ACTION_MODE_FIN);
 
   c.action_map = ddpg::ActionMapKind::kSignAware;

@@ -10,7 +10,7 @@ namespace {
 void AddNumbered(ReplayBuffer* b, int i) {
   const float obs[2] = {float(i), float(-i)}, critic[3] = {float(i), 0, 1}, action[1] = {float(i) / 10};
   const float next[2] = {float(i + 1), 0}, next_critic[3] = {float(i + 1), 0, 1};
-  b->Add(obs, critic, action, -float(i), next, next_critic, i % 2 == 0);
+  b->Add(obs, critic, action, -float(i), 1.0f / float(i + 1), next, next_critic, i % 2 == 0);
 }
 
 TEST(ReplayBuffer, OverwritesTheOldestWhenFull) {
@@ -26,6 +26,7 @@ TEST(ReplayBuffer, OverwritesTheOldestWhenFull) {
     ++seen[i];
     // Every field of a sample belongs to the same transition.
     EXPECT_EQ(batch.reward(0, j), -float(i));
+    EXPECT_EQ(batch.discount(0, j), 1.0f / float(i + 1));
     EXPECT_EQ(batch.next_obs(0, j), float(i + 1));
     EXPECT_EQ(batch.critic_obs(0, j), float(i));
     EXPECT_FLOAT_EQ(batch.action(0, j), float(i) / 10);
@@ -52,6 +53,7 @@ TEST(ReplayBuffer, ArchiveRoundTripKeepsInsertionOrder) {
   nn::TensorArchive again;
   c.AddTo(&again);
   EXPECT_EQ(again.F32("replay/reward", {3, 1}).value(), (std::vector<float>{-3, -4, -5}));
+  EXPECT_EQ(again.F32("replay/discount", {3, 1}).value(), (std::vector<float>{1.0f / 4, 1.0f / 5, 1.0f / 6}));
 }
 
 TEST(ReplayBuffer, RejectsAStateLargerThanTheCapacity) {

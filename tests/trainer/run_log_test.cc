@@ -106,7 +106,7 @@ TEST(RunState, SavesAndRestoresEverythingAResumeNeeds) {
   ddpg::Agent agent(SmallAgent(), 1);
   ddpg::ReplayBuffer replay(10, 3, 3, 2);
   const float obs[3] = {1, 2, 3}, u[2] = {0.5f, -0.5f};
-  for (int i = 0; i < 4; ++i) replay.Add(obs, obs, u, -1.0f * i, obs, obs, i == 3);
+  for (int i = 0; i < 4; ++i) replay.Add(obs, obs, u, -1.0f * i, 0.9f, obs, obs, i == 3);
   std::mt19937_64 rng(77);
   rng.discard(5);
   RunProgress p;

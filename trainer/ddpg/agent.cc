@@ -79,7 +79,7 @@ UpdateStats Agent::Update(const Batch& b, bool train_actor) {
   const int n = static_cast<int>(b.reward.cols());
   const int co = options_.critic_obs_size, a = options_.action_size;
 
-  // Target: y = r + gamma (1 - done) min_k Q'_k(s', clip(mu'(s') + eps)).
+  // Target: y = r + discount (1 - done) min_k Q'_k(s', clip(mu'(s') + eps)).
   next_u_ = target_actor_.Forward(b.next_obs, &target_actor_ws_);
   if (options_.target_noise > 0.0) {
     const float clip = static_cast<float>(options_.target_noise_clip);
@@ -97,8 +97,14 @@ UpdateStats Agent::Update(const Batch& b, bool train_actor) {
     if (k == 0) q_min_ = q;
     else q_min_ = q_min_.cwiseMin(q);
   }
-  const float gamma = static_cast<float>(options_.gamma);
-  y_ = b.reward.array() + gamma * (1.0f - b.done.array()) * q_min_.array();
+  y_ = b.reward.array() + b.discount.array() * (1.0f - b.done.array()) * q_min_.array();
+
+  // The rates of this update; a constant schedule leaves them as configured.
+  if (options_.learning_rate_schedule.kind != LearningRateScheduleKind::kConstant) {
+    const double f = options_.learning_rate_schedule.Fraction(updates_);
+    actor_opt_.set_learning_rate(options_.actor_adam.learning_rate * f);
+    for (nn::Adam& opt : critic_opts_) opt.set_learning_rate(options_.critic_adam.learning_rate * f);
+  }
 
   critic_input_.resize(co + a, n);
   critic_input_.topRows(co) = b.critic_obs;

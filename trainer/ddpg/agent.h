@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "trainer/ddpg/learning_rate_schedule.h"
 #include "trainer/ddpg/replay_buffer.h"
 #include "nn/adam.h"
 #include "nn/mlp.h"
@@ -26,7 +27,8 @@ struct AgentOptions {
   std::vector<double> initial_u;         // if set: actor output bias = atanh(initial_u)
   nn::AdamOptions actor_adam;
   nn::AdamOptions critic_adam;
-  double gamma = 0.99;
+  // Moves both learning rates over the updates (Update sets them each step).
+  LearningRateSchedule learning_rate_schedule;
   double tau = 1e-3;
   bool twin_critics = false;
   double target_noise = 0.0;       // std of the target smoothing noise on u (0: off)
@@ -43,7 +45,7 @@ struct UpdateStats {
 class Agent {
  public:
   // Preconditions (ParseConfig and ResolveRunSetup check them): sizes > 0,
-  // gamma in [0, 1], tau in (0, 1], actor_delay >= 1, initial_u empty or
+  // tau in (0, 1], actor_delay >= 1, initial_u empty or
   // one value per action.
   Agent(const AgentOptions& options, uint64_t seed);
 
@@ -58,8 +60,11 @@ class Agent {
   // Returns the root mean square error per action after the fit.
   double FitActor(const nn::MatrixF& obs, const nn::MatrixF& u, int steps, double learning_rate);
 
-  // One gradient step on a mini-batch. With `train_actor` false only the
-  // critics (and their targets) learn: the critic warm-up.
+  // One gradient step on a mini-batch, the target of each sample being
+  // reward + discount (1 - done) min_k Q'_k (the batch carries each
+  // transition's own discount), at the learning rates the schedule gives for
+  // updates() updates done. With `train_actor` false only the critics (and
+  // their targets) learn: the critic warm-up.
   UpdateStats Update(const Batch& batch, bool train_actor = true);
 
   const AgentOptions& options() const { return options_; }

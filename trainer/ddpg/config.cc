@@ -177,10 +177,15 @@ TrainerConfig Parse(const YAML::Node& root) {
     }
     {
       Section ag(top.Child("agent"), "agent");
-      ag.Read("gamma", &c.agent.gamma, 0.0, 1.0);
+      ag.Read("gamma", &c.gamma, 0.0, 1.0);
       ag.Read("tau", &c.agent.tau, 1e-9, 1.0);
       ag.Read("actor_learning_rate", &c.agent.actor_adam.learning_rate, 0.0, 1.0);
       ag.Read("critic_learning_rate", &c.agent.critic_adam.learning_rate, 0.0, 1.0);
+      ag.ReadChoice("learning_rate_schedule", &c.agent.learning_rate_schedule.kind,
+                    {{"constant", LearningRateScheduleKind::kConstant},
+                     {"linear", LearningRateScheduleKind::kLinear},
+                     {"cosine", LearningRateScheduleKind::kCosine}});
+      ag.Read("learning_rate_final_fraction", &c.agent.learning_rate_schedule.final_fraction, 0.0, 1.0);
       double l2 = 6e-3, clip = 1.0;
       ag.Read("l2", &l2, 0.0, 1.0);
       ag.Read("grad_clip_norm", &clip, 0.0, kInf);
@@ -190,6 +195,7 @@ TrainerConfig Parse(const YAML::Node& root) {
       ag.Read("replay_capacity", &c.replay_capacity, int64_t{1}, int64_t{100000000});
       ag.Read("updates_per_step", &c.updates_per_step, 0.0, 64.0);
       ag.Read("action_repeat", &c.action_repeat, 1, 1000);
+      ag.Read("n_step", &c.n_step, 1, 1000);
       ag.Read("warmup_steps", &c.warmup_steps, int64_t{0}, int64_t{1} << 40);
       ag.Read("critic_warmup_updates", &c.critic_warmup_updates, int64_t{0}, int64_t{1} << 40);
       ag.Read("twin_critics", &c.agent.twin_critics);
@@ -242,6 +248,14 @@ std::string_view CriticObservationName(CriticObservation v) {
   return v == CriticObservation::kFullState ? "full_state" : "policy";
 }
 std::string_view NoiseTypeName(NoiseType v) { return v == NoiseType::kGaussian ? "gaussian" : "ou"; }
+std::string_view LearningRateScheduleName(LearningRateScheduleKind v) {
+  switch (v) {
+    case LearningRateScheduleKind::kLinear: return "linear";
+    case LearningRateScheduleKind::kCosine: return "cosine";
+    case LearningRateScheduleKind::kConstant: break;
+  }
+  return "constant";
+}
 
 absl::StatusOr<TrainerConfig> ParseConfig(const YAML::Node& root) {
   try {
@@ -353,16 +367,20 @@ std::string ConfigToYaml(const TrainerConfig& c) {
     << YAML::Key << "pretrain_steps" << YAML::Value << c.pretrain_steps
     << YAML::Key << "pretrain_learning_rate" << YAML::Value << c.pretrain_learning_rate << YAML::EndMap;
   e << YAML::Key << "agent" << YAML::Value << YAML::BeginMap
-    << YAML::Key << "gamma" << YAML::Value << c.agent.gamma
+    << YAML::Key << "gamma" << YAML::Value << c.gamma
     << YAML::Key << "tau" << YAML::Value << c.agent.tau
     << YAML::Key << "actor_learning_rate" << YAML::Value << c.agent.actor_adam.learning_rate
     << YAML::Key << "critic_learning_rate" << YAML::Value << c.agent.critic_adam.learning_rate
+    << YAML::Key << "learning_rate_schedule" << YAML::Value
+    << std::string(LearningRateScheduleName(c.agent.learning_rate_schedule.kind))
+    << YAML::Key << "learning_rate_final_fraction" << YAML::Value << c.agent.learning_rate_schedule.final_fraction
     << YAML::Key << "l2" << YAML::Value << c.agent.critic_adam.l2
     << YAML::Key << "grad_clip_norm" << YAML::Value << c.agent.critic_adam.grad_clip_norm
     << YAML::Key << "batch_size" << YAML::Value << c.batch_size
     << YAML::Key << "replay_capacity" << YAML::Value << c.replay_capacity
     << YAML::Key << "updates_per_step" << YAML::Value << c.updates_per_step
     << YAML::Key << "action_repeat" << YAML::Value << c.action_repeat
+    << YAML::Key << "n_step" << YAML::Value << c.n_step
     << YAML::Key << "warmup_steps" << YAML::Value << c.warmup_steps
     << YAML::Key << "critic_warmup_updates" << YAML::Value << c.critic_warmup_updates
     << YAML::Key << "twin_critics" << YAML::Value << c.agent.twin_critics

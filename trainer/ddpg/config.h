@@ -67,7 +67,9 @@ struct TrainerConfig {
   int pretrain_steps = 2000;
   double pretrain_learning_rate = 1e-3;
 
-  AgentOptions agent;  // sizes are filled in by run_setup from the server's spaces
+  AgentOptions agent;  // sizes and the schedule's horizon are filled in by run_setup
+  double gamma = 0.99;               // discount per control step
+  int n_step = 1;                    // decisions a transition's return spans before it bootstraps
   int batch_size = 64;
   int64_t replay_capacity = 500000;
   double updates_per_step = 1.0;     // per control step
@@ -98,6 +100,7 @@ struct TrainerConfig {
 std::string_view RewardVariantName(RewardVariant v);
 std::string_view CriticObservationName(CriticObservation v);
 std::string_view NoiseTypeName(NoiseType v);
+std::string_view LearningRateScheduleName(LearningRateScheduleKind v);
 
 // Parses a YAML tree (unknown keys are errors: a typo must not pass silently).
 absl::StatusOr<TrainerConfig> ParseConfig(const YAML::Node& root);

@@ -10,18 +10,20 @@ ReplayBuffer::ReplayBuffer(int64_t capacity, int obs_size, int critic_obs_size, 
   critic_obs_.resize(critic_obs_size, capacity);
   action_.resize(action_size, capacity);
   reward_.resize(1, capacity);
+  discount_.resize(1, capacity);
   next_obs_.resize(obs_size, capacity);
   next_critic_obs_.resize(critic_obs_size, capacity);
   done_.resize(1, capacity);
 }
 
 void ReplayBuffer::Add(const float* obs, const float* critic_obs, const float* action, float reward,
-                       const float* next_obs, const float* next_critic_obs, bool done) {
+                       float discount, const float* next_obs, const float* next_critic_obs, bool done) {
   const int64_t i = next_;
   obs_.col(i) = Eigen::Map<const nn::VectorF>(obs, obs_.rows());
   critic_obs_.col(i) = Eigen::Map<const nn::VectorF>(critic_obs, critic_obs_.rows());
   action_.col(i) = Eigen::Map<const nn::VectorF>(action, action_.rows());
   reward_(0, i) = reward;
+  discount_(0, i) = discount;
   next_obs_.col(i) = Eigen::Map<const nn::VectorF>(next_obs, next_obs_.rows());
   next_critic_obs_.col(i) = Eigen::Map<const nn::VectorF>(next_critic_obs, next_critic_obs_.rows());
   done_(0, i) = done ? 1.0f : 0.0f;
@@ -34,6 +36,7 @@ void ReplayBuffer::Sample(int n, std::mt19937_64& rng, Batch* b) const {
   b->critic_obs.resize(critic_obs_.rows(), n);
   b->action.resize(action_.rows(), n);
   b->reward.resize(1, n);
+  b->discount.resize(1, n);
   b->next_obs.resize(next_obs_.rows(), n);
   b->next_critic_obs.resize(next_critic_obs_.rows(), n);
   b->done.resize(1, n);
@@ -44,6 +47,7 @@ void ReplayBuffer::Sample(int n, std::mt19937_64& rng, Batch* b) const {
     b->critic_obs.col(j) = critic_obs_.col(i);
     b->action.col(j) = action_.col(i);
     b->reward(0, j) = reward_(0, i);
+    b->discount(0, j) = discount_(0, i);
     b->next_obs.col(j) = next_obs_.col(i);
     b->next_critic_obs.col(j) = next_critic_obs_.col(i);
     b->done(0, j) = done_(0, i);
@@ -75,6 +79,7 @@ void ReplayBuffer::AddTo(nn::TensorArchive* archive) const {
   AddOrdered(archive, "replay/critic_obs", critic_obs_, size_, oldest);
   AddOrdered(archive, "replay/action", action_, size_, oldest);
   AddOrdered(archive, "replay/reward", reward_, size_, oldest);
+  AddOrdered(archive, "replay/discount", discount_, size_, oldest);
   AddOrdered(archive, "replay/next_obs", next_obs_, size_, oldest);
   AddOrdered(archive, "replay/next_critic_obs", next_critic_obs_, size_, oldest);
   AddOrdered(archive, "replay/done", done_, size_, oldest);
@@ -92,6 +97,7 @@ absl::Status ReplayBuffer::ReadFrom(const nn::TensorArchive& archive) {
                          {"replay/critic_obs", &critic_obs_},
                          {"replay/action", &action_},
                          {"replay/reward", &reward_},
+                         {"replay/discount", &discount_},
                          {"replay/next_obs", &next_obs_},
                          {"replay/next_critic_obs", &next_critic_obs_},
                          {"replay/done", &done_}})

@@ -15,7 +15,7 @@ namespace aeropilot::ddpg {
 using nn::MatrixF;
 
 struct Batch {
-  MatrixF obs, critic_obs, action, reward, next_obs, next_critic_obs, done;  // columns = samples
+  MatrixF obs, critic_obs, action, reward, discount, next_obs, next_critic_obs, done;  // columns = samples
 };
 
 class ReplayBuffer {
@@ -24,9 +24,11 @@ class ReplayBuffer {
   // Precondition: capacity > 0 (agent.replay_capacity is checked by ParseConfig).
   ReplayBuffer(int64_t capacity, int obs_size, int critic_obs_size, int action_size);
 
-  // Copies one transition in, overwriting the oldest when full. `done` is 1
-  // for a terminal transition (no bootstrap), else 0.
-  void Add(const float* obs, const float* critic_obs, const float* action, float reward,
+  // Copies one transition in, overwriting the oldest when full. `discount`
+  // multiplies the bootstrap from the next observation (gamma to the number
+  // of control steps the transition spans); `done` is 1 for a terminal
+  // transition (no bootstrap), else 0.
+  void Add(const float* obs, const float* critic_obs, const float* action, float reward, float discount,
            const float* next_obs, const float* next_critic_obs, bool done);
 
   // Draws `n` indices uniformly with replacement into `batch` (resized).
@@ -44,7 +46,7 @@ class ReplayBuffer {
 
  private:
   int64_t capacity_ = 0, size_ = 0, next_ = 0;
-  MatrixF obs_, critic_obs_, action_, reward_, next_obs_, next_critic_obs_, done_;
+  MatrixF obs_, critic_obs_, action_, reward_, discount_, next_obs_, next_critic_obs_, done_;
 };
 
 }  // namespace aeropilot::ddpg
