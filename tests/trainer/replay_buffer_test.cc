@@ -65,5 +65,21 @@ TEST(ReplayBuffer, RejectsAStateLargerThanTheCapacity) {
   EXPECT_NE(small.ReadFrom(archive).message().find("more than the capacity"), absl::string_view::npos);
 }
 
+// A state from before transitions carried their own discount does not resume.
+TEST(ReplayBuffer, RefusesAStateWithoutDiscounts) {
+  nn::TensorArchive archive;
+  const std::vector<float> two(2 * 2), three(2 * 3), one(2 * 1);
+  for (auto [name, data] : {std::pair{"replay/obs", &two}, {"replay/critic_obs", &three},
+                            {"replay/action", &one}, {"replay/reward", &one}, {"replay/next_obs", &two},
+                            {"replay/next_critic_obs", &three}, {"replay/done", &one}}) {
+    const int64_t cols = static_cast<int64_t>(data->size()) / 2;
+    archive.AddF32(name, {2, cols}, data->data());
+  }
+  ReplayBuffer b(5, 2, 3, 1);
+  const absl::Status s = b.ReadFrom(archive);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("replay/discount"), absl::string_view::npos) << s.message();
+}
+
 }  // namespace
 }  // namespace aeropilot::ddpg

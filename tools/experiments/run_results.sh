@@ -107,7 +107,7 @@ for group in $groups; do
       done
       ;;
     levers)  # one change to the default recipe at a time, toward the per-episode bound
-      for lever in ${LEVERS:-updates2 episodes2000 batch256 pretrain pretrain_only pretrain_only_steps500 pretrain_only_steps8000 pretrain_mh pretrain_mh_only pretrain_fin_only pretrain_fin_only_steps500}; do
+      for lever in ${LEVERS:-updates2 episodes2000 batch256 pretrain pretrain_only pretrain_only_steps500 pretrain_only_steps8000 pretrain_mh pretrain_mh_only pretrain_fin_only pretrain_fin_only_steps500 lr_cosine nstep3}; do
         case $lever in
           # The actor fitted to per-episode optimal gains of 200 training-distribution starts
           # (env seeds 3000000..: docs/data/runs/levers/), then the default's RL; pretrain_only
@@ -132,6 +132,10 @@ for group in $groups; do
           updates2) flags=(--updates-per-step 2) ;;
           episodes2000) flags=(--episodes 2000) ;;
           batch256) flags=(--batch-size 256) ;;
+          # Both Adam rates along a half cosine to 0.1 of their value over the run's updates.
+          lr_cosine) flags=(--set agent.learning_rate_schedule=cosine --set agent.learning_rate_final_fraction=0.1) ;;
+          # 3-decision returns (30 control steps) before the bootstrap.
+          nstep3) flags=(--set agent.n_step=3) ;;
           *) echo "unknown lever $lever"; exit 2 ;;
         esac
         for s in ${LEVER_SEEDS:-1 2 3 4 5}; do

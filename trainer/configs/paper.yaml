@@ -27,11 +27,14 @@ agent:
   tau: 0.001
   actor_learning_rate: 0.001
   critic_learning_rate: 0.001
+  learning_rate_schedule: constant  # constant | linear | cosine: both rates over the run's updates
+  learning_rate_final_fraction: 0.1 # linear, cosine: the rates' factor at the last update
   l2: 0.006                     # on weights, both networks
   grad_clip_norm: 1.0           # per parameter tensor (MATLAB l2norm threshold)
   batch_size: 64
   replay_capacity: 500000
   updates_per_step: 1
+  n_step: 1                     # decisions a transition's return spans before it bootstraps
   warmup_steps: 0
   critic_warmup_updates: 0
   twin_critics: false
