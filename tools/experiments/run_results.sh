@@ -129,6 +129,14 @@ for group in $groups; do
                                              --set network.pretrain_steps=500 --episodes 16) ;;
           pretrain_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
                                 --episodes 16) ;;
+          # The default recipe's 5 committed final actors distilled into one table: their mean u
+          # over 1000 envelope draws (tools/experiments/distill_table.py); distill fits it alone
+          # (16 episodes, no update, as pretrain_only), distill_rl then runs the default's RL.
+          distill) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/distill_table.csv
+                          --episodes 16) ;;
+          distill_rl) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/distill_table.csv) ;;
+          # Prioritised replay (proportional, docs/trainer.md), the paper's alpha 0.6, beta0 0.4.
+          per) flags=(--set agent.prioritised_replay=true) ;;
           updates2) flags=(--updates-per-step 2) ;;
           episodes2000) flags=(--episodes 2000) ;;
           batch256) flags=(--batch-size 256) ;;

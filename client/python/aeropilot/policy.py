@@ -142,16 +142,21 @@ class Policy:
         """Physical action(s) for one observation or a batch of them."""
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
-        u = self.squashed(obs[None, :] if single else obs).astype(np.float64)
+        actions = self.unsquash(self.squashed(obs[None, :] if single else obs))
+        return actions[0] if single else actions
+
+    __call__ = act
+
+    def unsquash(self, u):
+        """The action map: physical actions for u in [-1, 1], shape (n, action_size), float64
+        (e.g. for an average of several actors' ``squashed`` outputs)."""
+        u = np.asarray(u, dtype=np.float64)
         s = 0.5 * (np.clip(u, -1.0, 1.0) + 1.0)
         linear = self._low + (self._high - self._low) * s
         with np.errstate(divide="ignore", invalid="ignore"):
             lo, hi = np.log(np.abs(self._low)), np.log(np.abs(self._high))
             logged = np.sign(self._low) * np.exp(lo + (hi - lo) * s)
-        actions = np.where(self._log, logged, linear)
-        return actions[0] if single else actions
-
-    __call__ = act
+        return np.where(self._log, logged, linear)
 
     def __repr__(self):
         return (f"Policy(layers={self.layers}, action_mode={self.action_mode!r}, "
