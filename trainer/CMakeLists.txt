@@ -3,6 +3,8 @@ add_library(aeropilot_ddpg
   ddpg/ou_noise.cc
   ddpg/exploration_noise.cc
   ddpg/replay_buffer.cc
+  ddpg/replay_priorities.cc
+  ddpg/sum_tree.cc
   ddpg/agent.cc
   ddpg/config.cc)
 target_link_libraries(aeropilot_ddpg PUBLIC aeropilot_nn yaml-cpp absl::status absl::statusor)

@@ -110,7 +110,9 @@ class Run {
                          c.bootstrap_on_truncation},
         episodes_(fleet_->slot_count(), EpisodeTracker(&tracker_options_)),
         noise_(fleet_->slot_count()),
-        starts_(fleet_->slot_count()) {}
+        starts_(fleet_->slot_count()) {
+    if (c.prioritised_replay.enabled) replay_.EnablePriorities(c.prioritised_replay);
+  }
 
   absl::StatusOr<TrainResult> Execute();
 
@@ -396,8 +398,19 @@ void Run::Update(int64_t n) {
   const auto t0 = Clock::now();
   if (replay_.size() >= c_.batch_size && progress_.env_steps >= c_.warmup_steps) {
     for (int64_t i = 0; i < n; ++i) {
-      replay_.Sample(c_.batch_size, replay_rng_, &batch_);
+      if (replay_.prioritised()) {
+        // beta reaches 1 at the run's planned updates (fewer if episodes diverge early).
+        const int64_t planned = static_cast<int64_t>(
+            static_cast<double>(static_cast<int64_t>(c_.episodes) * setup_.max_steps - c_.warmup_steps) *
+            c_.updates_per_step);
+        replay_.SamplePrioritised(c_.batch_size,
+                                  ddpg::AnnealedBeta(c_.prioritised_replay.beta0, agent_.updates(), planned),
+                                  replay_rng_, &batch_);
+      } else {
+        replay_.Sample(c_.batch_size, replay_rng_, &batch_);
+      }
       agent_.Update(batch_, agent_.updates() >= c_.critic_warmup_updates);
+      if (replay_.prioritised()) replay_.UpdatePriorities(batch_, agent_.td_error());
       ++progress_.updates_done;
     }
   }

@@ -1,5 +1,7 @@
 #include "trainer/ddpg/agent.h"
 
+#include "trainer/ddpg/critic_loss.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -61,13 +63,14 @@ double Agent::FitActor(const nn::MatrixF& obs, const nn::MatrixF& u, int steps, 
   return std::sqrt(static_cast<double>((y - u).squaredNorm()) / static_cast<double>(u.size()));
 }
 
-void Agent::CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, UpdateStats* stats) {
+void Agent::CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, const nn::MatrixF& weight,
+                       UpdateStats* stats) {
   const nn::MatrixF& q = critics_[k].Forward(input, &critic_ws_);
-  const float inv_n = 1.0f / static_cast<float>(q.cols());
-  dq_ = (q - y) * inv_n;  // d/dq of mean 0.5 (q - y)^2
+  const double loss = CriticLoss(q, y, weight, &dq_);
   if (k == 0) {
-    stats->critic_loss = 0.5 * static_cast<double>((q - y).squaredNorm()) * inv_n;
+    stats->critic_loss = loss;
     stats->mean_q = static_cast<double>(q.mean());
+    if (weight.size() != 0) td_error_ = q - y;  // prioritised replay's new priorities
   }
   critic_grads_[k].SetZero();
   critics_[k].Backward(&critic_ws_, dq_, &critic_grads_[k], nullptr);
@@ -103,7 +106,8 @@ UpdateStats Agent::Update(const Batch& b, bool train_actor) {
   critic_input_.resize(co + a, n);
   critic_input_.topRows(co) = b.critic_obs;
   critic_input_.bottomRows(a) = b.action;
-  for (size_t k = 0; k < critics_.size(); ++k) CriticStep(static_cast<int>(k), critic_input_, y_, &stats);
+  for (size_t k = 0; k < critics_.size(); ++k)
+    CriticStep(static_cast<int>(k), critic_input_, y_, b.weight, &stats);
 
   ++updates_;
   const bool delayed_step = (updates_ % options_.actor_delay) == 0;

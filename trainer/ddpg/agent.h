@@ -59,8 +59,14 @@ class Agent {
   double FitActor(const nn::MatrixF& obs, const nn::MatrixF& u, int steps, double learning_rate);
 
   // One gradient step on a mini-batch. With `train_actor` false only the
-  // critics (and their targets) learn: the critic warm-up.
+  // critics (and their targets) learn: the critic warm-up. A batch with
+  // importance-sampling weights (prioritised replay) weights each sample's
+  // critic loss by them (every critic's; the actor's step is unweighted).
   UpdateStats Update(const Batch& batch, bool train_actor = true);
+  // The first critic's TD errors q - y of the last weighted Update (1 x n),
+  // before its step: what prioritised replay sets the priorities from (with
+  // twin critics too, the first critic's).
+  const nn::MatrixF& td_error() const { return td_error_; }
 
   const AgentOptions& options() const { return options_; }
   const nn::Mlp& actor() const { return actor_; }
@@ -78,7 +84,8 @@ class Agent {
   // The generator's state as text (std::mt19937_64 stream format).
   std::string RngState() const;
   absl::Status SetRngState(const std::string& text);
-  void CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, UpdateStats* stats);
+  void CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, const nn::MatrixF& weight,
+                  UpdateStats* stats);
 
   AgentOptions options_;
   nn::Mlp actor_, target_actor_;
@@ -93,6 +100,7 @@ class Agent {
   // Reused buffers: one update allocates nothing once warm.
   nn::Mlp::Workspace act_ws_, actor_ws_, target_actor_ws_, critic_ws_, target_critic_ws_;
   nn::MatrixF next_u_, target_input_, critic_input_, y_, q_min_, dq_, dinput_, du_;
+  nn::MatrixF td_error_;
 };
 
 }  // namespace aeropilot::ddpg

@@ -188,6 +188,10 @@ TrainerConfig Parse(const YAML::Node& root) {
       c.agent.actor_adam.grad_clip_norm = c.agent.critic_adam.grad_clip_norm = clip;
       ag.Read("batch_size", &c.batch_size, 1, 65536);
       ag.Read("replay_capacity", &c.replay_capacity, int64_t{1}, int64_t{100000000});
+      ag.Read("prioritised_replay", &c.prioritised_replay.enabled);
+      ag.Read("priority_alpha", &c.prioritised_replay.alpha, 0.0, 10.0);
+      ag.Read("priority_beta0", &c.prioritised_replay.beta0, 0.0, 1.0);
+      ag.Read("priority_epsilon", &c.prioritised_replay.epsilon, 1e-12, 1.0);
       ag.Read("updates_per_step", &c.updates_per_step, 0.0, 64.0);
       ag.Read("action_repeat", &c.action_repeat, 1, 1000);
       ag.Read("warmup_steps", &c.warmup_steps, int64_t{0}, int64_t{1} << 40);
@@ -361,6 +365,10 @@ std::string ConfigToYaml(const TrainerConfig& c) {
     << YAML::Key << "grad_clip_norm" << YAML::Value << c.agent.critic_adam.grad_clip_norm
     << YAML::Key << "batch_size" << YAML::Value << c.batch_size
     << YAML::Key << "replay_capacity" << YAML::Value << c.replay_capacity
+    << YAML::Key << "prioritised_replay" << YAML::Value << c.prioritised_replay.enabled
+    << YAML::Key << "priority_alpha" << YAML::Value << c.prioritised_replay.alpha
+    << YAML::Key << "priority_beta0" << YAML::Value << c.prioritised_replay.beta0
+    << YAML::Key << "priority_epsilon" << YAML::Value << c.prioritised_replay.epsilon
     << YAML::Key << "updates_per_step" << YAML::Value << c.updates_per_step
     << YAML::Key << "action_repeat" << YAML::Value << c.action_repeat
     << YAML::Key << "warmup_steps" << YAML::Value << c.warmup_steps

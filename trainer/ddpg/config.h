@@ -70,6 +70,7 @@ struct TrainerConfig {
   AgentOptions agent;  // sizes are filled in by run_setup from the server's spaces
   int batch_size = 64;
   int64_t replay_capacity = 500000;
+  PriorityOptions prioritised_replay;  // agent.prioritised_replay, priority_*: off by default
   double updates_per_step = 1.0;     // per control step
   int action_repeat = 1;             // control steps a decision is held (1: the paper)
   int64_t warmup_steps = 0;          // env steps collected before the first update

@@ -1,5 +1,6 @@
 #include "trainer/ddpg/replay_buffer.h"
 
+#include <cmath>
 #include <string>
 
 namespace aeropilot::ddpg {
@@ -25,11 +26,12 @@ void ReplayBuffer::Add(const float* obs, const float* critic_obs, const float* a
   next_obs_.col(i) = Eigen::Map<const nn::VectorF>(next_obs, next_obs_.rows());
   next_critic_obs_.col(i) = Eigen::Map<const nn::VectorF>(next_critic_obs, next_critic_obs_.rows());
   done_(0, i) = done ? 1.0f : 0.0f;
+  if (priorities_) priorities_->Added(i);
   next_ = (next_ + 1) % capacity_;
   if (size_ < capacity_) ++size_;
 }
 
-void ReplayBuffer::Sample(int n, std::mt19937_64& rng, Batch* b) const {
+void ReplayBuffer::Resize(int n, Batch* b) const {
   b->obs.resize(obs_.rows(), n);
   b->critic_obs.resize(critic_obs_.rows(), n);
   b->action.resize(action_.rows(), n);
@@ -37,17 +39,38 @@ void ReplayBuffer::Sample(int n, std::mt19937_64& rng, Batch* b) const {
   b->next_obs.resize(next_obs_.rows(), n);
   b->next_critic_obs.resize(next_critic_obs_.rows(), n);
   b->done.resize(1, n);
+}
+
+void ReplayBuffer::Gather(int j, int64_t i, Batch* b) const {
+  b->obs.col(j) = obs_.col(i);
+  b->critic_obs.col(j) = critic_obs_.col(i);
+  b->action.col(j) = action_.col(i);
+  b->reward(0, j) = reward_(0, i);
+  b->next_obs.col(j) = next_obs_.col(i);
+  b->next_critic_obs.col(j) = next_critic_obs_.col(i);
+  b->done(0, j) = done_(0, i);
+}
+
+void ReplayBuffer::Sample(int n, std::mt19937_64& rng, Batch* b) const {
+  Resize(n, b);
+  b->weight.resize(0, 0);
+  b->slot.clear();
   std::uniform_int_distribution<int64_t> pick(0, size_ - 1);
-  for (int j = 0; j < n; ++j) {
-    const int64_t i = pick(rng);
-    b->obs.col(j) = obs_.col(i);
-    b->critic_obs.col(j) = critic_obs_.col(i);
-    b->action.col(j) = action_.col(i);
-    b->reward(0, j) = reward_(0, i);
-    b->next_obs.col(j) = next_obs_.col(i);
-    b->next_critic_obs.col(j) = next_critic_obs_.col(i);
-    b->done(0, j) = done_(0, i);
-  }
+  for (int j = 0; j < n; ++j) Gather(j, pick(rng), b);
+}
+
+void ReplayBuffer::EnablePriorities(const PriorityOptions& options) {
+  priorities_.emplace(capacity_, options);
+}
+
+void ReplayBuffer::SamplePrioritised(int n, double beta, std::mt19937_64& rng, Batch* b) const {
+  Resize(n, b);
+  priorities_->Sample(n, size_, beta, rng, &b->slot, &b->weight);
+  for (int j = 0; j < n; ++j) Gather(j, b->slot[j], b);
+}
+
+void ReplayBuffer::UpdatePriorities(const Batch& b, const MatrixF& td_error) {
+  priorities_->Update(b.slot, td_error);
 }
 
 namespace {
@@ -78,6 +101,13 @@ void ReplayBuffer::AddTo(nn::TensorArchive* archive) const {
   AddOrdered(archive, "replay/next_obs", next_obs_, size_, oldest);
   AddOrdered(archive, "replay/next_critic_obs", next_critic_obs_, size_, oldest);
   AddOrdered(archive, "replay/done", done_, size_, oldest);
+  if (priorities_) {
+    std::vector<double> p(size_);
+    for (int64_t k = 0; k < size_; ++k) p[k] = priorities_->priority((oldest + k) % capacity_);
+    archive->AddF64("replay/priority", {size_}, p.data());
+    const double max_priority = priorities_->max_priority();
+    archive->AddF64("replay/max_priority", {1}, &max_priority);
+  }
 }
 
 absl::Status ReplayBuffer::ReadFrom(const nn::TensorArchive& archive) {
@@ -96,6 +126,21 @@ absl::Status ReplayBuffer::ReadFrom(const nn::TensorArchive& archive) {
                          {"replay/next_critic_obs", &next_critic_obs_},
                          {"replay/done", &done_}})
     if (absl::Status s = ReadOrdered(archive, name, m, n); !s.ok()) return s;
+  if (priorities_) {
+    // A state saved without priorities cannot continue a prioritised run as it was.
+    if (!archive.Shape("replay/priority").ok())
+      return absl::InvalidArgumentError(
+          "checkpoint: replay/priority: missing, the state was saved without prioritised replay "
+          "(agent.prioritised_replay)");
+    const absl::StatusOr<std::vector<double>> p = archive.F64("replay/priority", {n});
+    if (!p.ok()) return p.status();
+    const absl::StatusOr<std::vector<double>> max_p = archive.F64("replay/max_priority", {1});
+    if (!max_p.ok()) return max_p.status();
+    for (double v : *p)
+      if (!(v > 0.0 && std::isfinite(v)))
+        return absl::InvalidArgumentError("checkpoint: replay/priority: a priority is not finite and > 0");
+    priorities_->Restore(*p, (*max_p)[0]);
+  }
   size_ = n;
   next_ = n % capacity_;
   return absl::OkStatus();
