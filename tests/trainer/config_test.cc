@@ -125,5 +125,20 @@ TEST(Config, BadEntriesNameTheirField) {
   EXPECT_NE(missing.status().message().find("/nonexistent.yaml"), absl::string_view::npos);
 }
 
+TEST(Config, PrioritisedReplayIsOffByDefaultAndBounded) {
+  EXPECT_FALSE(Load("aeropilot.yaml").prioritised_replay.enabled);
+  EXPECT_FALSE(Load("paper.yaml").prioritised_replay.enabled);
+  EXPECT_EQ(ErrorOf("agent.priority_alpha", "-1").rfind("agent.priority_alpha: -1 is outside", 0), 0u);
+  EXPECT_EQ(ErrorOf("agent.priority_beta0", "1.5").rfind("agent.priority_beta0: 1.5 is outside", 0), 0u);
+  EXPECT_EQ(ErrorOf("agent.priority_epsilon", "0").rfind("agent.priority_epsilon: 0 is outside", 0), 0u);
+  TrainerConfig c = Load("aeropilot.yaml");
+  c.prioritised_replay = {true, 0.7, 0.5, 1e-4};
+  const TrainerConfig back = ParseConfig(YAML::Load(ConfigToYaml(c))).value();
+  EXPECT_TRUE(back.prioritised_replay.enabled);
+  EXPECT_EQ(back.prioritised_replay.alpha, 0.7);
+  EXPECT_EQ(back.prioritised_replay.beta0, 0.5);
+  EXPECT_EQ(back.prioritised_replay.epsilon, 1e-4);
+}
+
 }  // namespace
 }  // namespace aeropilot::ddpg

@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -166,6 +167,31 @@ TEST(TrainIntegration, ResumeContinuesFromTheSavedState) {
   EXPECT_GE(second["env_steps"].get<int>(), first["env_steps"].get<int>());
   const nn::TensorArchive after = nn::TensorArchive::Load((dir / "state.apck").string()).value();
   EXPECT_GT(after.Shape("replay/reward").value()[0], saved.Shape("replay/reward").value()[0]);
+  fs::remove_all(dir);
+}
+
+TEST(TrainIntegration, PrioritisedReplayResumesWithItsPriorities) {
+  EnvServer server = StartServer();
+  ASSERT_FALSE(server->address().empty());
+  const fs::path dir = FreshDir("resume_per");
+  auto config = [](int episodes) {
+    ddpg::TrainerConfig c = SmallConfig(episodes);
+    c.prioritised_replay.enabled = true;
+    return c;
+  };
+  Train(config(8), Options({server->address()}, dir));
+  const nn::TensorArchive saved = nn::TensorArchive::Load((dir / "state.apck").string()).value();
+  const int64_t n = saved.Shape("replay/reward").value()[0];
+  const std::vector<double> p = saved.F64("replay/priority", {n}).value();
+  const double max_p = saved.F64("replay/max_priority", {1}).value()[0];
+  // Updated transitions carry their own errors, not all the largest.
+  EXPECT_GT(std::count_if(p.begin(), p.end(), [&](double v) { return v < max_p; }), 0);
+  const TrainResult r = Train(config(16), Options({server->address()}, dir, StartMode::kResume));
+  EXPECT_EQ(r.episodes, 16);
+  const nn::TensorArchive after = nn::TensorArchive::Load((dir / "state.apck").string()).value();
+  const int64_t m = after.Shape("replay/reward").value()[0];
+  EXPECT_GT(m, n);
+  EXPECT_EQ(after.F64("replay/priority", {m}).value().size(), static_cast<size_t>(m));
   fs::remove_all(dir);
 }
 
