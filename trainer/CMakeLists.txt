@@ -4,6 +4,8 @@ add_library(aeropilot_ddpg
   ddpg/exploration_noise.cc
   ddpg/replay_buffer.cc
   ddpg/learning_rate_schedule.cc
+  ddpg/replay_priorities.cc
+  ddpg/sum_tree.cc
   ddpg/agent.cc
   ddpg/config.cc)
 target_link_libraries(aeropilot_ddpg PUBLIC aeropilot_nn yaml-cpp absl::status absl::statusor)

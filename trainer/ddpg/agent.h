@@ -64,8 +64,14 @@ class Agent {
   // reward + discount (1 - done) min_k Q'_k (the batch carries each
   // transition's own discount), at the learning rates the schedule gives for
   // updates() updates done. With `train_actor` false only the critics (and
-  // their targets) learn: the critic warm-up.
+  // their targets) learn: the critic warm-up. A batch with importance-sampling
+  // weights (prioritised replay) weights each sample's critic loss by them
+  // (every critic's; the actor's step is unweighted).
   UpdateStats Update(const Batch& batch, bool train_actor = true);
+  // The first critic's TD errors q - y of the last weighted Update (1 x n),
+  // before its step: what prioritised replay sets the priorities from (with
+  // twin critics too, the first critic's).
+  const nn::MatrixF& td_error() const { return td_error_; }
 
   const AgentOptions& options() const { return options_; }
   const nn::Mlp& actor() const { return actor_; }
@@ -83,7 +89,8 @@ class Agent {
   // The generator's state as text (std::mt19937_64 stream format).
   std::string RngState() const;
   absl::Status SetRngState(const std::string& text);
-  void CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, UpdateStats* stats);
+  void CriticStep(int k, const nn::MatrixF& input, const nn::MatrixF& y, const nn::MatrixF& weight,
+                  UpdateStats* stats);
 
   AgentOptions options_;
   nn::Mlp actor_, target_actor_;
@@ -98,6 +105,7 @@ class Agent {
   // Reused buffers: one update allocates nothing once warm.
   nn::Mlp::Workspace act_ws_, actor_ws_, target_actor_ws_, critic_ws_, target_critic_ws_;
   nn::MatrixF next_u_, target_input_, critic_input_, y_, q_min_, dq_, dinput_, du_;
+  nn::MatrixF td_error_;
 };
 
 }  // namespace aeropilot::ddpg

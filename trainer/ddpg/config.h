@@ -72,6 +72,7 @@ struct TrainerConfig {
   int n_step = 1;                    // decisions a transition's return spans before it bootstraps
   int batch_size = 64;
   int64_t replay_capacity = 500000;
+  PriorityOptions prioritised_replay;  // agent.prioritised_replay, priority_*: off by default
   double updates_per_step = 1.0;     // per control step
   int action_repeat = 1;             // control steps a decision is held (1: the paper)
   int64_t warmup_steps = 0;          // env steps collected before the first update
