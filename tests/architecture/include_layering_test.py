@@ -30,7 +30,7 @@ LAYERS = {
     "server/env/main.cc": ["server/env", "server/dm_env_rpc", "rpc", "metrics"],
     "server/eval": ["server/sim", "server/protocol", "nn", "rpc", "metrics"],
     "trainer": ["nn", "rpc"],
-    "tools/gainfit": ["server/sim"],
+    "tools/gainfit": ["server/eval", "server/sim"],
     "tools/baseline": ["server/eval", "server/sim"],
     "deploy/probes": ["rpc"],
 }

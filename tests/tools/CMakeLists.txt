@@ -1,2 +1,3 @@
 aeropilot_test(tools_nelder_mead_test SOURCES nelder_mead_test.cc LIBS aeropilot_gainfit)
 aeropilot_test(tools_differential_evolution_test SOURCES differential_evolution_test.cc LIBS aeropilot_gainfit)
+aeropilot_test(tools_per_episode_search_test SOURCES per_episode_search_test.cc LIBS aeropilot_gainfit)

@@ -4,7 +4,9 @@
 //  * per-episode optimal constant gains (an upper bound for constant gains):
 //    per start, seeded differential evolution over the action space (sign-
 //    aware, in log |K|) polished by a simplex, or (--per-episode-optimiser
-//    nelder-mead) the simplex alone from the best vector.
+//    nelder-mead) the simplex alone from the best vector; with --stable-only
+//    the best constant gains that the evaluator's episode verdict calls
+//    stable at that start.
 // Runs in-process on the physics core; writes a JSON report.
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -12,14 +14,14 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 #include <vector>
 
-#include "server/sim/action_space.h"
 #include "server/sim/episode.h"
 #include "server/sim/options.h"
-#include "tools/gainfit/differential_evolution.h"
 #include "tools/gainfit/nelder_mead.h"
+#include "tools/gainfit/per_episode_search.h"
 
 namespace {
 
@@ -45,13 +47,8 @@ Outcome Fly(const EpisodeConfig& c, const std::array<double, 4>& g) {
   return {ret, !o.terminated, tracking};
 }
 
-// Sign-aware map from the search space: K_DC, K_A, K_I > 0 > K_g.
-std::array<double, 4> Gains(const std::vector<double>& u) {
-  return {std::exp(u[0]), std::exp(u[1]), std::exp(u[2]), -std::exp(u[3])};
-}
-std::vector<double> Unmap(const std::array<double, 4>& g) {
-  return {std::log(g[0]), std::log(g[1]), std::log(g[2]), std::log(-g[3])};
-}
+using aeropilot::tools::GainsFromSearch;
+using aeropilot::tools::SearchFromGains;
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -91,7 +88,8 @@ int main(int argc, char** argv) {
       nm_evals = 300;
   uint64_t seed = 1000000, de_seed = 1;
   std::string optimiser = "de";
-  bool per_episode = true;
+  bool per_episode = true, stable_only = false;
+  std::optional<double> alpha_limit_deg, reward_floor, diverged_step_reward;
   std::string out_path = "gain_fit.json";
   app.add_option("--count", count, "number of random envelope starts")->check(CLI::Range(1, 100000));
   app.add_option("--seed", seed, "episode i uses seed + i");
@@ -105,6 +103,13 @@ int main(int argc, char** argv) {
   app.add_option("--polish-evals", polish_evals, "simplex evaluations after the evolution");
   app.add_option("--de-seed", de_seed, "episode i's evolution uses de-seed + i");
   app.add_flag("!--no-per-episode", per_episode, "skip the per-episode optimum");
+  app.add_flag("--stable-only", stable_only,
+               "per-episode optimum over the gains the evaluator's episode verdict calls stable");
+  // The episode's divergence rule (sim options; unset: none, as for the bound).
+  app.add_option("--alpha-limit-deg", alpha_limit_deg, "|alpha| beyond this ends an episode");
+  app.add_option("--reward-floor", reward_floor, "each step's reward is at least this");
+  app.add_option("--diverged-step-reward", diverged_step_reward,
+                 "charge per step not flown after an episode ends as diverged");
   app.add_option("--out", out_path, "JSON report");
   CLI11_PARSE(app, argc, argv);
 
@@ -112,11 +117,23 @@ int main(int argc, char** argv) {
   for (int i = 0; i < count; ++i) {
     EpisodeRequest r;
     r.seed = seed + i;
+    r.alpha_limit_deg = alpha_limit_deg;
+    r.reward_floor = reward_floor;
+    r.diverged_step_reward = diverged_step_reward;
+    if (const auto status = aeropilot::sim::ValidateEpisodeRequest(r); !status.ok()) {
+      std::cerr << "aeropilot-gain-fit: " << status.message() << "\n";
+      return 2;
+    }
     starts.push_back(aeropilot::sim::ResolveEpisodeConfig(r, 0));
   }
   nlohmann::json report;
   report["count"] = count;
   report["seed"] = seed;
+  report["divergence"] = {{"alpha_limit_deg", alpha_limit_deg ? nlohmann::json(*alpha_limit_deg) : nullptr},
+                          {"reward_floor", reward_floor ? nlohmann::json(*reward_floor) : nullptr},
+                          {"diverged_step_reward", diverged_step_reward
+                                                       ? nlohmann::json(*diverged_step_reward)
+                                                       : nullptr}};
   report["tracking_definition"] = "not terminated and |a_z(2 s) - a_zc| < 0.2 |a_zc|";
   report["reference_constant"] = Summary(starts, {1.2, 0.01, 5, -0.25}, threads);
 
@@ -124,51 +141,49 @@ int main(int argc, char** argv) {
   int n_eval = 0;
   auto objective = [&](const std::vector<double>& u) {
     std::vector<double> r(starts.size());
-    const auto g = Gains(u);
+    const auto g = GainsFromSearch(u);
     ParallelFor(starts.size(), threads, [&](int i) { r[i] = Fly(starts[i], g).ret; });
     if (++n_eval % 50 == 0) std::cerr << "single-vector fit: " << n_eval << " evaluations\n";
     return -Median(r);
   };
-  const auto fit = aeropilot::tools::NelderMead(objective, Unmap({1.2, 0.01, 5, -0.25}),
+  const auto fit = aeropilot::tools::NelderMead(objective, SearchFromGains({1.2, 0.01, 5, -0.25}),
                                                 {0.3, 0.3, 0.3, 0.3}, evals, 1e-4);
-  report["best_constant"] = Summary(starts, Gains(fit.x), threads);
+  report["best_constant"] = Summary(starts, GainsFromSearch(fit.x), threads);
   report["best_constant"]["evaluations"] = fit.evaluations;
   std::cerr << "best constant: " << report["best_constant"].dump() << "\n";
 
   if (per_episode) {
-    std::vector<double> best(starts.size());
-    std::vector<std::array<double, 4>> gains(starts.size());
-    // The search box: the action space's magnitudes (ActionSpace, SPEC) from
-    // 1e-3 of the bound up to it, in log |K| (K_g < 0 by the map).
-    std::vector<double> lower, upper;
-    for (const auto& d : aeropilot::sim::ActionSpace(aeropilot::sim::ActionMode::kGains)) {
-      upper.push_back(std::log(d.high));
-      lower.push_back(std::log(1e-3 * d.high));
-    }
-    // Per start: the simplex from the best vector (the local search), and
-    // (de) seeded differential evolution over the box, seeded with the best
-    // and the textbook vectors, polished by a simplex; the better of the two.
-    std::vector<double> local(starts.size()), global(starts.size());
+    aeropilot::tools::PerEpisodeSearchOptions o;
+    o.simplex_evaluations = nm_evals;
+    o.global = optimiser == "de";
+    o.de_evaluations = per_episode_evals;
+    o.polish_evaluations = polish_evals;
+    o.stable_only = stable_only;
+    std::vector<aeropilot::tools::PerEpisodeOptimum> opt(starts.size());
     ParallelFor(starts.size(), threads, [&](int i) {
-      auto f = [&](const std::vector<double>& u) { return -Fly(starts[i], Gains(u)).ret; };
-      auto a = aeropilot::tools::NelderMead(f, fit.x, {0.3, 0.3, 0.3, 0.3}, nm_evals, 1e-6);
-      local[i] = global[i] = -a.f;
-      if (optimiser == "de") {
-        aeropilot::tools::DifferentialEvolutionOptions o;
-        o.max_evaluations = per_episode_evals;
-        o.seed = de_seed + i;
-        const auto d = aeropilot::tools::DifferentialEvolution(
-            f, lower, upper, {fit.x, Unmap({1.2, 0.01, 5, -0.25})}, o);
-        const auto p = aeropilot::tools::NelderMead(f, d.x, {0.1, 0.1, 0.1, 0.1}, polish_evals, 1e-6);
-        global[i] = -p.f;
-        if (p.f < a.f) a = p;
-      }
-      best[i] = -a.f;
-      gains[i] = Gains(a.x);
+      auto oi = o;
+      oi.de_seed = de_seed + i;
+      opt[i] = aeropilot::tools::SearchEpisodeGains(starts[i], fit.x,
+                                                    SearchFromGains({1.2, 0.01, 5, -0.25}), oi);
     });
+    std::vector<double> best, local, global, peak_fin;
+    std::vector<std::array<double, 4>> gains;
+    std::vector<bool> stable;
+    int n_stable = 0;
+    for (const auto& p : opt) {
+      best.push_back(p.episode_return);
+      local.push_back(p.simplex_return);
+      global.push_back(p.global_return);
+      gains.push_back(p.gains);
+      stable.push_back(p.stable);
+      peak_fin.push_back(p.peak_abs_delta_rad);
+      n_stable += p.stable;
+    }
     nlohmann::json per;
     per["optimiser"] = optimiser;
+    per["stable_only"] = stable_only;
     per["simplex_evaluations_per_episode"] = nm_evals;
+    // Under --stable-only an unstable search result scores -1e6 - its peak fin.
     per["simplex_median_return"] = Median(local);
     if (optimiser == "de") {
       per["de_evaluations_per_episode"] = per_episode_evals;
@@ -179,8 +194,14 @@ int main(int argc, char** argv) {
     per["median_return"] = Median(best);
     per["returns"] = best;
     per["gains"] = gains;
+    // The evaluator's verdict on each start's optimum (under --stable-only:
+    // false means no stable candidate was found there).
+    per["stable"] = stable;
+    per["fraction_stable"] = double(n_stable) / starts.size();
+    per["peak_abs_delta_rad"] = peak_fin;
     report["per_episode_optimum"] = per;
-    std::cerr << "per-episode optimum median: " << Median(best) << "\n";
+    std::cerr << "per-episode optimum median: " << Median(best) << ", stable at " << n_stable
+              << " of " << starts.size() << " starts\n";
   }
   std::ofstream(out_path) << report.dump(2) << "\n";
   std::cout << "wrote " << out_path << "\n";
