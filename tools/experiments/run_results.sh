@@ -129,6 +129,15 @@ for group in $groups; do
                                              --set network.pretrain_steps=500 --episodes 16) ;;
           pretrain_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200.csv
                                 --episodes 16) ;;
+          # _stable: the table of per-episode optima constrained to episodes the evaluator calls
+          # stable (aeropilot-gain-fit --stable-only, docs/baselines.md); _lowlr: then the
+          # default's RL with the actor learning rate 10x lower, to refine the fitted actor.
+          pretrain_stable_only) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_stable.csv
+                                       --episodes 16) ;;
+          pretrain_stable_only_steps500) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_stable.csv
+                                                --set network.pretrain_steps=500 --episodes 16) ;;
+          pretrain_stable_lowlr) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_stable.csv
+                                        --actor-lr 1e-5) ;;
           updates2) flags=(--updates-per-step 2) ;;
           episodes2000) flags=(--episodes 2000) ;;
           batch256) flags=(--batch-size 256) ;;
