@@ -127,6 +127,18 @@ TEST(RunSetup, SizesBoundsAndDefaultsComeFromTheServersSpec) {
   EXPECT_EQ(s->episode_options.diverged_step_reward(), -10.0);
   EXPECT_FALSE(s->episode_options.has_mach0());  // random starts: the server draws them
   EXPECT_TRUE(CheckEpisodeOptions(session, s->episode_options).ok());
+  // The learning-rate schedule's horizon: the run's planned updates, one per
+  // control step of every episode at the server's length.
+  EXPECT_EQ(s->agent.learning_rate_schedule.horizon_updates,
+            static_cast<int64_t>(c.episodes) * spec->episode_steps());
+  c.warmup_steps = 20000;
+  c.updates_per_step = 2;
+  c.env.max_steps = 100;
+  EXPECT_EQ(ResolveRunSetup(c, *spec)->agent.learning_rate_schedule.horizon_updates,
+            2 * (static_cast<int64_t>(c.episodes) * 100 - 20000));
+  c.env.max_steps.reset();
+  c.warmup_steps = 0;
+  c.updates_per_step = 1;
 
   c.env.action_mode = nn::ActionMode::kFin;
   c.critic_observation = ddpg::CriticObservation::kFullState;
