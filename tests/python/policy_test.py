@@ -71,6 +71,17 @@ def test_forward_pass_matches_the_documented_formula():
         np.testing.assert_allclose(policy(o), a)  # single observation, same answer
 
 
+def test_unsquash_is_the_action_map_alone():
+    action_map = GAINS_MAP[:3] + [{"name": "K_g", "low": -2.0, "high": -0.1, "scale": "log"}]
+    policy = aeropilot.Policy.from_bytes(policy_bytes(*near_nominal_policy(), action_map))
+    obs = np.array([[0.1, 3.0, 10000.0], [-0.3, 2.2, 13000.0]])
+    np.testing.assert_array_equal(policy.unsquash(policy.squashed(obs)), policy.act(obs))
+    # u = -1, 0, 1: the low bound, the middle (geometric for a log scale), the high bound.
+    gains = policy.unsquash(np.array([[-1.0] * 4, [0.0] * 4, [1.0] * 4]))
+    np.testing.assert_allclose(gains[:, 0], [0.0, 1.5, 3.0])
+    np.testing.assert_allclose(gains[:, 3], [-2.0, -math.sqrt(0.2), -0.1])
+
+
 def test_load_from_file_and_trainer_state_kind(tmp_path):
     layers, weights, biases = near_nominal_policy()
     path = tmp_path / "state.apck"

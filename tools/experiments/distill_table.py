@@ -1,7 +1,13 @@
 """Writes a pre-training table (network.pretrain_table, trainer/gain_table.h) that distils
 several trained actors into one: the ensemble's mean gains over the envelope.
 
-    distill_table.py OUT_CSV ACTOR.apck... [--count N] [--seed S]
+    PYTHONPATH=client/python .venv/bin/python tools/experiments/distill_table.py \
+        OUT_CSV ACTOR.apck... [--count N] [--seed S]
+
+(the client of this tree: it needs aeropilot.Policy.unsquash). The committed table
+docs/data/runs/levers/distill_table.csv is
+    distill_table.py docs/data/runs/levers/distill_table.csv \
+        docs/data/runs/aeropilot/seed{1,2,3,4,5}/final_actor.apck
 
 Observations (alpha, M, h) are drawn uniformly over SPEC's envelope, alpha in [-20, 20] deg,
 M in [2, 4], h in [6000, 14000] m (numpy's default_rng(S), default N = 1000, S = 20261217; one
