@@ -137,6 +137,8 @@ for group in $groups; do
           distill_rl) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/distill_table.csv) ;;
           # Prioritised replay (proportional, docs/trainer.md), the paper's alpha 0.6, beta0 0.4.
           per) flags=(--set agent.prioritised_replay=true) ;;
+          # The same with a flatter prioritisation (per collapsed on seeds 4 and 5 at 0.6).
+          per_alpha03) flags=(--set agent.prioritised_replay=true --set agent.priority_alpha=0.3) ;;
           updates2) flags=(--updates-per-step 2) ;;
           episodes2000) flags=(--episodes 2000) ;;
           batch256) flags=(--batch-size 256) ;;
