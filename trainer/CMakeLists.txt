@@ -5,6 +5,7 @@ add_library(aeropilot_ddpg
   ddpg/replay_buffer.cc
   ddpg/replay_priorities.cc
   ddpg/sum_tree.cc
+  ddpg/learning_rate_schedule.cc
   ddpg/agent.cc
   ddpg/config.cc)
 target_link_libraries(aeropilot_ddpg PUBLIC aeropilot_nn yaml-cpp absl::status absl::statusor)

@@ -106,8 +106,8 @@ class Run {
                 setup_.observation_size, setup_.critic_observation_size, setup_.action_size),
         replay_rng_(util::Mix64(c.seed ^ 0x5eed)),
         tracker_options_{setup_.normaliser,  c.critic_observation == ddpg::CriticObservation::kFullState,
-                         setup_.action_size, setup_.critic_observation_size, c.action_repeat, c.agent.gamma,
-                         c.bootstrap_on_truncation},
+                         setup_.action_size, setup_.critic_observation_size, c.action_repeat, c.n_step,
+                         c.gamma,            c.bootstrap_on_truncation},
         episodes_(fleet_->slot_count(), EpisodeTracker(&tracker_options_)),
         noise_(fleet_->slot_count()),
         starts_(fleet_->slot_count()) {
@@ -361,9 +361,9 @@ absl::StatusOr<bool> Run::Observe(int slot, const v1::EpisodeResult& r, int64_t*
                             r.reward(), r.terminated(), r.truncated()});
   ++progress_.env_steps;
   ++*added;
-  if (const auto& t = out.transition)
-    replay_.Add(t->observation.data(), t->critic_observation.data(), t->action.data(), t->reward,
-                t->next_observation.data(), t->next_critic_observation.data(), t->done);
+  for (const Transition& t : out.transitions)
+    replay_.Add(t.observation.data(), t.critic_observation.data(), t.action.data(), t.reward, t.discount,
+                t.next_observation.data(), t.next_critic_observation.data(), t.done);
   if (!out.finished) return false;
   if (absl::Status s = Finish(*out.finished); !s.ok()) return s;
   return true;
@@ -399,13 +399,11 @@ void Run::Update(int64_t n) {
   if (replay_.size() >= c_.batch_size && progress_.env_steps >= c_.warmup_steps) {
     for (int64_t i = 0; i < n; ++i) {
       if (replay_.prioritised()) {
-        // beta reaches 1 at the run's planned updates (fewer if episodes diverge early).
-        const int64_t planned = static_cast<int64_t>(
-            static_cast<double>(static_cast<int64_t>(c_.episodes) * setup_.max_steps - c_.warmup_steps) *
-            c_.updates_per_step);
-        replay_.SamplePrioritised(c_.batch_size,
-                                  ddpg::AnnealedBeta(c_.prioritised_replay.beta0, agent_.updates(), planned),
-                                  replay_rng_, &batch_);
+        // beta reaches 1 at the run's planned updates (run_setup's, the learning-rate schedule's
+        // horizon; fewer are done if episodes diverge early).
+        const double beta = ddpg::AnnealedBeta(c_.prioritised_replay.beta0, agent_.updates(),
+                                               setup_.agent.learning_rate_schedule.horizon_updates);
+        replay_.SamplePrioritised(c_.batch_size, beta, replay_rng_, &batch_);
       } else {
         replay_.Sample(c_.batch_size, replay_rng_, &batch_);
       }

@@ -127,11 +127,22 @@ TEST(RunSetup, SizesBoundsAndDefaultsComeFromTheServersSpec) {
   EXPECT_EQ(s->episode_options.diverged_step_reward(), -10.0);
   EXPECT_FALSE(s->episode_options.has_mach0());  // random starts: the server draws them
   EXPECT_TRUE(CheckEpisodeOptions(session, s->episode_options).ok());
+  // The learning-rate schedule's horizon: the run's planned updates, one per
+  // control step of every episode at the server's length.
+  EXPECT_EQ(s->agent.learning_rate_schedule.horizon_updates,
+            static_cast<int64_t>(c.episodes) * spec->episode_steps());
+  c.warmup_steps = 20000;
+  c.updates_per_step = 2;
+  c.env.max_steps = 100;
+  EXPECT_EQ(ResolveRunSetup(c, *spec)->agent.learning_rate_schedule.horizon_updates,
+            2 * (static_cast<int64_t>(c.episodes) * 100 - 20000));
+  c.env.max_steps.reset();
+  c.warmup_steps = 0;
+  c.updates_per_step = 1;
 
   c.env.action_mode = nn::ActionMode::kFin;
   c.critic_observation = ddpg::CriticObservation::kFullState;
   c.action_repeat = 10;
-  c.agent.gamma = 0.99;
   s = ResolveRunSetup(c, *spec);
   ASSERT_TRUE(s.ok()) << s.status();
   EXPECT_EQ(s->observation_size, 6);
@@ -139,7 +150,6 @@ TEST(RunSetup, SizesBoundsAndDefaultsComeFromTheServersSpec) {
   EXPECT_EQ(s->critic_observation_size, 11);
   EXPECT_EQ(s->action_map.dims()[0].high, spec->action_fin().dims(0).high());
   EXPECT_EQ(s->normaliser.scale()[5], 100.0);  // a_ref
-  EXPECT_DOUBLE_EQ(s->agent.gamma, std::pow(0.99, 10));
   EXPECT_EQ(s->episode_options.action_mode(), v1::ACTION_MODE_FIN);
 
   c.action_map = ddpg::ActionMapKind::kSignAware;
