@@ -399,13 +399,11 @@ void Run::Update(int64_t n) {
   if (replay_.size() >= c_.batch_size && progress_.env_steps >= c_.warmup_steps) {
     for (int64_t i = 0; i < n; ++i) {
       if (replay_.prioritised()) {
-        // beta reaches 1 at the run's planned updates (fewer if episodes diverge early).
-        const int64_t planned = static_cast<int64_t>(
-            static_cast<double>(static_cast<int64_t>(c_.episodes) * setup_.max_steps - c_.warmup_steps) *
-            c_.updates_per_step);
-        replay_.SamplePrioritised(c_.batch_size,
-                                  ddpg::AnnealedBeta(c_.prioritised_replay.beta0, agent_.updates(), planned),
-                                  replay_rng_, &batch_);
+        // beta reaches 1 at the run's planned updates (run_setup's, the learning-rate schedule's
+        // horizon; fewer are done if episodes diverge early).
+        const double beta = ddpg::AnnealedBeta(c_.prioritised_replay.beta0, agent_.updates(),
+                                               setup_.agent.learning_rate_schedule.horizon_updates);
+        replay_.SamplePrioritised(c_.batch_size, beta, replay_rng_, &batch_);
       } else {
         replay_.Sample(c_.batch_size, replay_rng_, &batch_);
       }

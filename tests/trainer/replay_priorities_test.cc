@@ -16,7 +16,7 @@ namespace {
 void AddNumbered(ReplayBuffer* b, int i) {
   const float obs[2] = {float(i), float(-i)}, critic[3] = {float(i), 0, 1}, action[1] = {float(i) / 10};
   const float next[2] = {float(i + 1), 0}, next_critic[3] = {float(i + 1), 0, 1};
-  b->Add(obs, critic, action, -float(i), next, next_critic, false);
+  b->Add(obs, critic, action, -float(i), 0.99f, next, next_critic, false);
 }
 
 PriorityOptions Options(double alpha) {
@@ -133,7 +133,7 @@ TEST(ReplayPriorities, AnAgentUpdateSetsThePrioritiesFromItsTdErrors) {
     b.EnablePriorities(Options(0.6));
     for (int i = 0; i < 16; ++i) {
       const float obs[2] = {0.1f * i, -0.05f * i}, action[1] = {0.02f * i - 0.1f};
-      b.Add(obs, obs, action, -0.3f * i, obs, obs, i % 5 == 0);
+      b.Add(obs, obs, action, -0.3f * i, 0.99f, obs, obs, i % 5 == 0);
     }
     std::mt19937_64 rng(2);
     Batch batch;
@@ -150,7 +150,7 @@ TEST(ReplayPriorities, AnAgentUpdateSetsThePrioritiesFromItsTdErrors) {
     }
     in.topRows(2) = batch.critic_obs;
     in.bottomRows(1) = batch.action;
-    const nn::MatrixF y = batch.reward.array() + 0.99f * (1.0f - batch.done.array()) * q_next.array();
+    const nn::MatrixF y = batch.reward.array() + batch.discount.array() * (1.0f - batch.done.array()) * q_next.array();
     const nn::MatrixF expected_td = agent.critic(0).Forward(in, &ws) - y;
     agent.Update(batch);
     ASSERT_EQ(agent.td_error().cols(), 8);

@@ -154,6 +154,8 @@ for group in $groups; do
                                                 --set network.pretrain_steps=500 --episodes 16) ;;
           pretrain_stable_lowlr) flags=(--set network.pretrain_table=$root/docs/data/runs/levers/gain_table_train_200_stable.csv
                                         --actor-lr 1e-5) ;;
+          # The same with a flatter prioritisation (per collapsed on seeds 4 and 5 at 0.6).
+          per_alpha03) flags=(--set agent.prioritised_replay=true --set agent.priority_alpha=0.3) ;;
           updates2) flags=(--updates-per-step 2) ;;
           episodes2000) flags=(--episodes 2000) ;;
           batch256) flags=(--batch-size 256) ;;

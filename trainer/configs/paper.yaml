@@ -33,6 +33,10 @@ agent:
   grad_clip_norm: 1.0           # per parameter tensor (MATLAB l2norm threshold)
   batch_size: 64
   replay_capacity: 500000
+  prioritised_replay: false     # proportional prioritised replay (docs/trainer.md), options below
+  priority_alpha: 0.6           # p^alpha, p = |TD error| + epsilon; 0 is uniform
+  priority_beta0: 0.4           # importance-sampling exponent at the first update, then to 1
+  priority_epsilon: 1.0e-6
   updates_per_step: 1
   n_step: 1                     # decisions a transition's return spans before it bootstraps
   warmup_steps: 0
