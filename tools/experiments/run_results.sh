@@ -5,11 +5,15 @@
 # 1000000..1000199, apart from all training seeds; the trainer's divergence
 # rule: |alpha| > 60 deg, rewards floored at -10, -10 per step not flown).
 #   tools/experiments/run_results.sh [BUILD_DIR] [OUT_DIR] [GROUP...]
-# GROUP: default paper ablations variants baselines levers certify (all but levers and certify
-# when none given).
+# GROUP: default paper ablations variants baselines levers distilled certify (all but levers,
+# distilled and certify when none given).
 # levers: ways toward the per-episode bound, each one change to the default recipe
 # (LEVERS picks them, LEVER_SEEDS the seeds, default 1..5); besides the 200 starts each final
 # actor is also scored on the 1000 held-out starts (env seeds 2000000.., eval_final_heldout.json).
+# distilled: the default group's final actors (DISTILL_FROM, default OUT_DIR/aeropilot, every
+# seed<S>/final_actor.apck there) distilled into one actor (tools/experiments/distill_table.py:
+# their mean u over the envelope as a pre-training table, fitted with no RL), DISTILL_SEEDS fits
+# (default 1) into OUT_DIR/distilled/seed<S>/, each scored like a lever (200 and held-out starts).
 # certify (tools/experiments/certify.py) certifies the baselines and every
 # CERTIFY_RUNS/aeropilot/seed<S>/{final,best}_actor.apck (default CERTIFY_RUNS=OUT_DIR, i.e.
 # the default group's runs; docs/data/runs for the committed ones) through the eval server:
@@ -181,6 +185,18 @@ for group in $groups; do
         train paper_fin_scratch paper_fin_scratch.yaml $s
         train aeropilot_unshaped aeropilot.yaml $s --reward unshaped
         train aeropilot_no_normalisation aeropilot.yaml $s --normalise false
+      done
+      ;;
+    distilled)
+      teachers=(${DISTILL_FROM:-$out/aeropilot}/seed*/final_actor.apck)
+      [ -f "${teachers[0]}" ] || { echo "distilled: no final actors in ${DISTILL_FROM:-$out/aeropilot}"; exit 2; }
+      mkdir -p "$out/distilled"
+      PYTHONPATH=$root/client/python "${PYTHON:-$root/.venv/bin/python}" "$here/distill_table.py" \
+        "$out/distilled/distill_table.csv" "${teachers[@]}" | tee "$out/distilled/distill_table.txt"
+      for s in ${DISTILL_SEEDS:-1}; do
+        train distilled aeropilot.yaml $s --set network.pretrain_table=$out/distilled/distill_table.csv --episodes 16
+        "$bin/aeropilot-evaluate" --address "$eval_target" --count 1000 --seed 2000000 --timeout-s 600 \
+          --checkpoint "$out/distilled/seed$s/final_actor.apck" --out "$out/distilled/seed$s/eval_final_heldout.json"
       done
       ;;
     certify)
