@@ -264,8 +264,8 @@ def spread(values, fmt_one):
     return f"{fmt_one(med)} ({fmt_one(v[0])}..{fmt_one(v[-1])})"
 
 
-def write_headline(everything, bound_path, path):
-    """One row per policy; the learnt rows are medians over seeds with min..max."""
+def write_headline(everything, bound_path, path, label="default recipe"):
+    """One row per policy; the learnt rows (`label`) are medians over seeds with min..max."""
     pct = lambda x: f"{100 * x:.1f}"  # noqa: E731
     num = lambda x: f"{x:.2f}"  # noqa: E731
     lines = ["| policy | median shaped return, 200 eval starts | held-out 1000 starts | stable % "
@@ -282,13 +282,15 @@ def write_headline(everything, bound_path, path):
     for which in ("final", "best"):
         names = [n for n in everything if n.startswith("aeropilot_seed") and n.endswith(which)]
         if names:
-            groups.append((f"default recipe, {which}{'-episode' if which == 'best' else ''} actor, "
+            groups.append((f"{label}, {which}{'-episode' if which == 'best' else ''} actor, "
                            f"{len(names)} seeds", names))
     for label, names in groups:
         if not names:
             lines.append(f"| {label} | | | | | | | | | |")
             continue
-        rs = [everything[n] for n in names]
+        rs = [everything[n] for n in names if n in everything]
+        if not rs:  # a certification of learnt actors alone
+            continue
         col = lambda f, fm: spread([f(r) for r in rs], fm) if len(rs) > 1 else fm(f(rs[0]))  # noqa: E731
         heights = range(len(rs[0]["margins"]))
         gm = " / ".join(fmt(min(r["margins"][j]["gm_db"] for r in rs)) for j in heights)
