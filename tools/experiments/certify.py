@@ -118,11 +118,12 @@ def margins(server, policy):
     return r.decision_interval, rows, r
 
 
-def policies(results):
-    yield "baseline", eval_pb2.Policy(name="baseline", baseline=eval_pb2.BaselinePolicy())
-    for name, g in (("textbook", TEXTBOOK), ("best_constant", BEST_CONSTANT)):
-        yield name, eval_pb2.Policy(name=name, constant_gains=eval_pb2.GainVector(
-            k_dc=g[0], k_a=g[1], k_i=g[2], k_g=g[3]))
+def policies(results, fixed=True):
+    if fixed:
+        yield "baseline", eval_pb2.Policy(name="baseline", baseline=eval_pb2.BaselinePolicy())
+        for name, g in (("textbook", TEXTBOOK), ("best_constant", BEST_CONSTANT)):
+            yield name, eval_pb2.Policy(name=name, constant_gains=eval_pb2.GainVector(
+                k_dc=g[0], k_a=g[1], k_i=g[2], k_g=g[3]))
     for seed_dir in sorted((results / "aeropilot").glob("seed*"),
                            key=lambda p: int(p.name[4:])):
         for which in ("final", "best"):
@@ -177,6 +178,8 @@ def main(argv):
     p.add_argument("out", type=pathlib.Path)
     p.add_argument("--samples", type=int, default=1000)
     p.add_argument("--heldout", type=int, default=1000)
+    p.add_argument("--learnt-only", action="store_true",
+                   help="certify the actors alone (the baseline and constant gains flown elsewhere)")
     p.add_argument("--bound", type=pathlib.Path,
                    default=pathlib.Path(__file__).resolve().parents[2] / "docs/data/gain_fit_200.json",
                    help="aeropilot-gain-fit output: the per-episode bound's row")
@@ -190,7 +193,7 @@ def main(argv):
     paper = env_pb2.EpisodeOptions(alpha0_deg=0.0, mach0=3.0, h0_m=10000.0, **DIVERGENCE)
     starts = [env_pb2.EpisodeOptions(seed=1000000 + i, **DIVERGENCE) for i in range(200)]
     everything, bundles = {}, {}
-    for name, policy in policies(args.results):
+    for name, policy in policies(args.results, fixed=not args.learnt_only):
         print(f"certify: {name}", file=sys.stderr, flush=True)
         interval, m, raw = margins(server, policy)
         rob = []

@@ -2,7 +2,7 @@
 several trained actors into one: the ensemble's mean gains over the envelope.
 
     PYTHONPATH=client/python .venv/bin/python tools/experiments/distill_table.py \
-        OUT_CSV ACTOR.apck... [--count N] [--seed S]
+        OUT_CSV ACTOR.apck... [--count N] [--seed S] [--certified CERTIFICATION_DIR]
 
 (the client of this tree: it needs aeropilot.Policy.unsquash). The committed table
 docs/data/runs/levers/distill_table.csv is
@@ -15,12 +15,17 @@ row per draw). At each, every actor's normalised action u (its tanh output, aero
 ``squashed``) is taken and the mean over actors mapped back to gains by the first actor's action
 map (``unsquash``): the average is taken in u, where the trainer's fit works and where a
 log-mapped gain is averaged geometrically. The actors must share that map and the gains mode.
+--certified: only the actors that certify.py's verdict in CERTIFICATION_DIR certified (margins
+at 6/8/10 km and +-40 % at the paper's scenario; the file aeropilot_seed<S>_final.json for an actor
+at .../seed<S>/final_actor.apck) are distilled; the others are named and left out.
 Only the table's start columns are an observation: the trainer normalises them as the actor
 sees them, so alpha0_deg is the observation's alpha in degrees.
 """
 import argparse
 import csv
+import json
 import math
+import pathlib
 
 import numpy as np
 
@@ -37,7 +42,21 @@ def main():
     parser.add_argument("actors", nargs="+")
     parser.add_argument("--count", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=20261217)
+    parser.add_argument("--certified", type=pathlib.Path)
     args = parser.parse_args()
+    if args.certified:
+        kept = []
+        for path in args.actors:
+            record = args.certified / f"aeropilot_{pathlib.Path(path).parent.name}_final.json"
+            if not record.exists():
+                raise SystemExit(f"{path}: no certification {record}")
+            if json.loads(record.read_text())["verdict"]["certified"]:
+                kept.append(path)
+            else:
+                print(f"{path}: not certified ({record}), left out")
+        if not kept:
+            raise SystemExit("no certified actor to distil")
+        args.actors = kept
 
     policies = [Policy.load(path) for path in args.actors]
     first = policies[0]

@@ -13,7 +13,8 @@
 # distilled: the default group's final actors (DISTILL_FROM, default OUT_DIR/aeropilot, every
 # seed<S>/final_actor.apck there) distilled into one actor (tools/experiments/distill_table.py:
 # their mean u over the envelope as a pre-training table, fitted with no RL), DISTILL_SEEDS fits
-# (default 1) into OUT_DIR/distilled/seed<S>/, each scored like a lever (200 and held-out starts).
+# (default 1) into OUT_DIR/distilled/seed<S>/, each scored like a lever (200 and held-out starts);
+# DISTILL_CERTIFIED=<certification dir>: only the teachers certify.py certified there.
 # certify (tools/experiments/certify.py) certifies the baselines and every
 # CERTIFY_RUNS/aeropilot/seed<S>/{final,best}_actor.apck (default CERTIFY_RUNS=OUT_DIR, i.e.
 # the default group's runs; docs/data/runs for the committed ones) through the eval server:
@@ -192,7 +193,8 @@ for group in $groups; do
       [ -f "${teachers[0]}" ] || { echo "distilled: no final actors in ${DISTILL_FROM:-$out/aeropilot}"; exit 2; }
       mkdir -p "$out/distilled"
       PYTHONPATH=$root/client/python "${PYTHON:-$root/.venv/bin/python}" "$here/distill_table.py" \
-        "$out/distilled/distill_table.csv" "${teachers[@]}" | tee "$out/distilled/distill_table.txt"
+        "$out/distilled/distill_table.csv" "${teachers[@]}" \
+        ${DISTILL_CERTIFIED:+--certified "$DISTILL_CERTIFIED"} | tee "$out/distilled/distill_table.txt"
       for s in ${DISTILL_SEEDS:-1}; do
         train distilled aeropilot.yaml $s --set network.pretrain_table=$out/distilled/distill_table.csv --episodes 16
         "$bin/aeropilot-evaluate" --address "$eval_target" --count 1000 --seed 2000000 --timeout-s 600 \
