@@ -513,10 +513,11 @@ TEST_F(EvalServiceTest, ProjectStartsScoreAsTheRemovedPolicyEvaluatorDid) {
     EXPECT_EQ(l.episodes(i).options().seed(), 1000000u + i);
   }
 
-  // The literal paper recipe's actor diverges on most starts: |alpha| past
-  // 60 deg charges -10 per step not flown, every reward floored at -10.
+  // The literal paper recipe's actor (the removed evaluator's, format 1)
+  // diverges on most starts: |alpha| past 60 deg charges -10 per step not
+  // flown, every reward floored at -10.
   actor.set_checkpoint(ReadFile(std::string(AEROPILOT_SOURCE_DIR) +
-                                "/docs/data/policies/paper_seed1_final_actor.apck"));
+                                "/tests/data/checkpoints/v1_paper_actor.apck"));
   v1::EvaluateResponse paper;
   ASSERT_TRUE(Evaluate(ProjectStarts(actor, 13), &paper).ok());
   const auto& e1 = paper.result().episodes(1).metrics();

@@ -59,6 +59,7 @@ nlohmann::json PolicyMetadata(std::vector<int64_t> layers) {
 TEST(CheckpointLimits, TheShippedCheckpointsDecodeUnderTheDefaults) {
   for (const char* f : {"/tests/data/checkpoints/v1_gains_actor.apck",
                         "/docs/data/policies/aeropilot_seed1_final_actor.apck",
+                        "/tests/data/checkpoints/v1_paper_actor.apck",
                         "/docs/data/policies/paper_seed1_final_actor.apck"}) {
     EXPECT_TRUE(Policy::Load(kSource + f).ok()) << f;
   }
