@@ -248,10 +248,19 @@ def quality_figure(base, per_start, opt_returns, out):
     fig.savefig(out, dpi=110)
     plt.close(fig)
     corner = (m0 < 2.5) & (h0 > 11500)
+    high_q = (m0 > 3.2) & (h0 < 9000)
+    a0 = np.array([e["alpha0_deg"] for e in best["per_episode"]])
+    worst = np.argsort(gain)[:5]
     return {"wins": int(np.sum(gain > 0)), "losses": int(np.sum(gain < 0)),
+            "losses_by_more_than_1": int(np.sum(gain < -1)),
             "median_gain": float(np.median(gain)),
             "low_q_corner_median_gain": float(np.median(gain[corner])),
-            "rest_median_gain": float(np.median(gain[~corner]))}
+            "rest_median_gain": float(np.median(gain[~corner])),
+            "high_q": {"definition": "M0 > 3.2 and h0 < 9000 m", "count": int(high_q.sum()),
+                       "median_gain": float(np.median(gain[high_q]))},
+            "largest_losses": [{"start": int(i), "alpha0_deg": float(a0[i]), "mach0": float(m0[i]),
+                                "h0_m": float(h0[i]), "gain": float(gain[i]), "best_constant": float(bc[i])}
+                               for i in worst]}
 
 
 def schedule(actor):
@@ -365,7 +374,7 @@ def main(argv):
         made.append(ablation_figure(results, figdir / "results_ablations.png"))
 
     columns = ["policy", "seeds", "median return (mean over seeds)", "mean return, not diverged",
-               "stable", "diverged", "tracking", "low-q corner median", "rest median"]
+               "stable (mean over seeds)", "diverged (sum over seeds)", "tracking (mean over seeds)", "low-q corner median", "rest median"]
     table, numbers = [], {}
     base = {TEXTBOOK: load_eval(results / "baselines" / "textbook.json"),
             BEST_CONSTANT: load_eval(results / "baselines" / "best_constant.json")}
@@ -412,6 +421,15 @@ def main(argv):
             "above_every_reference_seed": bool(min(a["median_return"]) > max(b["median_return"])),
             "seeds_below_best_constant": int(sum(m < base[BEST_CONSTANT]["median_return"]
                                                  for m in a["median_return"])) if base[BEST_CONSTANT] else None}
+
+    # Runs that are not evaluated (fin mode) compare by their final 30-episode training average,
+    # at the one set point both train on.
+    for name, ref in (("paper_fin_scratch", "paper_fixed_setpoint"),):
+        a, b = numbers.get(f"{name}/training"), numbers.get(f"{ref}/training")
+        if a and b:
+            u, p = rank_test(a["final_average"], b["final_average"])
+            comparisons[name] = {"against": f"{ref}/training", "quantity": "final_average", "u": u,
+                                 "p_two_sided": p, "n": [len(a["seeds"]), len(b["seeds"])]}
 
     print("| " + " | ".join(columns) + " |")
     print("|" + "---|" * len(columns))
