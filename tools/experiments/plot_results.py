@@ -181,7 +181,7 @@ def style(ax, title):
     ax.set_xlabel("episode")
     ax.set_title(title, fontsize="medium")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small", loc="lower right")
+    ax.legend(fontsize="small", loc="best")
 
 
 def figure(results, out, title, groups):
