@@ -351,7 +351,7 @@ def main(argv):
     if runs(results, DEFAULT):
         made.append(figure(results, figdir / "results_default_recipe.png",
                            f"Default recipe (aeropilot.yaml), {len(runs(results, DEFAULT))} seeds: "
-                           "training return (mean, min-max band)",
+                           "30-episode average training return (mean, min-max band)",
                            [(DEFAULT, "default recipe (aeropilot.yaml)")]))
     if runs(results, "paper"):
         made += [
