@@ -286,7 +286,7 @@ def write_headline(everything, bound_path, path, label="default recipe"):
         names = [n for n in everything if n.startswith("aeropilot_seed") and n.endswith(which)]
         if names:
             groups.append((f"{label}, {which}{'-episode' if which == 'best' else ''} actor, "
-                           f"{len(names)} seeds", names))
+                           f"{len(names)} seed{'s' if len(names) != 1 else ''}", names))
     for label, names in groups:
         if not names:
             lines.append(f"| {label} | | | | | | | | | |")

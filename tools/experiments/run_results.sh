@@ -13,8 +13,10 @@
 # distilled: the default group's final actors (DISTILL_FROM, default OUT_DIR/aeropilot, every
 # seed<S>/final_actor.apck there) distilled into one actor (tools/experiments/distill_table.py:
 # their mean u over the envelope as a pre-training table, fitted with no RL), DISTILL_SEEDS fits
-# (default 1) into OUT_DIR/distilled/seed<S>/, each scored like a lever (200 and held-out starts);
-# DISTILL_CERTIFIED=<certification dir>: only the teachers certify.py certified there.
+# (default 1) into OUT_DIR/distilled/seed<S>/, each scored like a lever (200 and held-out starts)
+# and certified (OUT_DIR/distilled/certification/); DISTILL_CERTIFIED=<certification dir>: only
+# the teachers certify.py certified there. The recommended recipe (docs/results.md) is
+#   DISTILL_CERTIFIED=OUT_DIR/certification run_results.sh BUILD OUT_DIR default certify distilled
 # certify (tools/experiments/certify.py) certifies the baselines and every
 # CERTIFY_RUNS/aeropilot/seed<S>/{final,best}_actor.apck (default CERTIFY_RUNS=OUT_DIR, i.e.
 # the default group's runs; docs/data/runs for the committed ones) through the eval server:
@@ -195,11 +197,22 @@ for group in $groups; do
       PYTHONPATH=$root/client/python "${PYTHON:-$root/.venv/bin/python}" "$here/distill_table.py" \
         "$out/distilled/distill_table.csv" "${teachers[@]}" \
         ${DISTILL_CERTIFIED:+--certified "$DISTILL_CERTIFIED"} | tee "$out/distilled/distill_table.txt"
+      rm -rf "$out/distilled/certify_runs"
       for s in ${DISTILL_SEEDS:-1}; do
         train distilled aeropilot.yaml $s --set network.pretrain_table=$out/distilled/distill_table.csv --episodes 16
         "$bin/aeropilot-evaluate" --address "$eval_target" --count 1000 --seed 2000000 --timeout-s 600 \
           --checkpoint "$out/distilled/seed$s/final_actor.apck" --out "$out/distilled/seed$s/eval_final_heldout.json"
+        # certify.py's layout (RUNS/aeropilot/seed<S>/final_actor.apck): the distilled actor is
+        # certified like its teachers, the baseline and constant gains not flown again.
+        mkdir -p "$out/distilled/certify_runs/aeropilot/seed$s"
+        ln -s "$out/distilled/seed$s/final_actor.apck" "$out/distilled/certify_runs/aeropilot/seed$s/"
       done
+      "${PYTHON:-$root/.venv/bin/python}" "$here/certify.py" "$eval_target" "$out/distilled/certify_runs" \
+        "$out/distilled/certification" --learnt-only --samples "${CERTIFY_SAMPLES:-1000}" \
+        --heldout "${HELDOUT_COUNT:-1000}"
+      "${PYTHON:-$root/.venv/bin/python}" "$here/certify_tables.py" "$out/distilled/certification" \
+        "distilled default recipe"
+      tail -n 1 "$out/distilled/certification/headline.md"
       ;;
     certify)
       "${PYTHON:-/usr/bin/python3}" "$here/certify.py" "$eval_target" "${CERTIFY_RUNS:-$out}" \
