@@ -19,6 +19,7 @@
 #include <spdlog/spdlog.h>
 
 #include "metrics/metrics_flags.h"
+#include "rpc/listener.h"
 #include "rpc/security_flags.h"
 #include "rpc/server_limits.h"
 #include "rpc/shutdown_flags.h"
@@ -39,7 +40,7 @@ int main(int argc, char** argv) {
   app.add_option("--address", config.address, "HOST:PORT to listen on (port 0 picks a free port), or unix:PATH (a Unix domain "
                  "socket, removed on shutdown)")
       ->capture_default_str();
-  app.add_option("--port", port, "Port, overriding the one in --address")
+  app.add_option("--port", port, "Port, overriding the one in a HOST:PORT --address (refused with unix:)")
       ->check(CLI::Range(0, 65535));
   app.add_option("--threads", config.threads,
                  "Stepping worker threads (0: one per hardware thread)")
@@ -94,6 +95,11 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
 
   if (port >= 0) {
+    if (aeropilot::rpc::IsUnixSocketAddress(config.address)) {
+      spdlog::critical("port: --address {} is a Unix socket, which has no port to override",
+                       config.address);
+      return 1;
+    }
     if (auto address = aeropilot::env::ParseAddress(config.address); address.ok()) {
       config.address = address->host + ":" + std::to_string(port);
     }

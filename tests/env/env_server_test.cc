@@ -183,6 +183,14 @@ TEST(EnvServerBinary, BadSettingsExitNonZero) {
     ServerProcess p({"--no-such-flag"});
     EXPECT_NE(p.Wait(), 0);
   }
+  {  // a Unix socket has no port for --port to override: refused, not ignored
+    ServerProcess p({"--address", "unix:/tmp/aeropilot-port-test.sock", "--port", "5"});
+    EXPECT_EQ(p.Line(), "");
+    EXPECT_EQ(p.Wait(), 1);
+    EXPECT_NE(p.Stderr().find("port: --address unix:/tmp/aeropilot-port-test.sock is a Unix socket"),
+              std::string::npos)
+        << p.Stderr();
+  }
 }
 
 TEST(EnvServerBinary, SecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
